@@ -1,0 +1,79 @@
+//! The command line: argument definitions (clap derive) and one file per subcommand.
+//!
+//! Only this module prints, shows progress or decides exit codes; the layers below return values
+//! and typed errors. Exit codes: 0 ok, 1 planning incomplete within the deadline, 2 bad input,
+//! 3 internal error (see [`Failure`]).
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod inspect;
+
+/// `sitefleet`: plans construction-site machine fleets from IFC models.
+#[derive(Debug, Parser)]
+#[command(name = "sitefleet", version, about, long_about = None)]
+pub struct Cli {
+    /// The stage to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// One stage of the pipeline, runnable on its own.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print what an IFC file holds: schema, units, georeferencing, classes, spatial tree, warnings.
+    Inspect(inspect::Args),
+}
+
+/// Why a command failed, and so which exit code it ends with.
+#[derive(Debug)]
+pub struct Failure {
+    /// The process exit code: 1 incomplete plan, 2 bad input, 3 internal error.
+    pub code: u8,
+    /// What went wrong, with the context each layer added.
+    pub error: anyhow::Error,
+}
+
+impl Failure {
+    /// Bad input from the user: a file that cannot be read or parsed, bad arguments (exit code 2).
+    pub fn bad_input(error: impl Into<anyhow::Error>) -> Failure {
+        Failure {
+            code: 2,
+            error: error.into(),
+        }
+    }
+
+    /// A failure that is our fault, such as an output that cannot be written (exit code 3).
+    pub fn internal(error: impl Into<anyhow::Error>) -> Failure {
+        Failure {
+            code: 3,
+            error: error.into(),
+        }
+    }
+}
+
+/// Runs the parsed command line and returns the process exit code; errors are printed to stderr.
+pub fn run(cli: Cli) -> ExitCode {
+    let result = match cli.command {
+        Command::Inspect(args) => inspect::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(failure) => {
+            eprintln!("error: {:#}", failure.error);
+            ExitCode::from(failure.code)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn clap_definitions_are_consistent() {
+        Cli::command().debug_assert();
+    }
+}

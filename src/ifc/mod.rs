@@ -1,0 +1,1 @@
+//! The IFC reading layer: opens a STEP file and answers questions about it in metres.

@@ -1,0 +1,1 @@
+//! The planning core: Conflict-Based Search on weighted grids.
