@@ -10,6 +10,7 @@
 pub mod bcf;
 mod error;
 mod fs;
+pub mod ifc;
 
 pub use error::ExportError;
 pub use fs::write_atomic;

@@ -1,5 +1,6 @@
 //! The IFC reading layer: opens a STEP file and answers questions about it in metres.
 
+pub mod append;
 mod product;
 pub mod write;
 
