@@ -214,7 +214,11 @@ pub fn format_real(value: f64) -> Option<String> {
 /// ISO 10303-21: `'` is doubled, `\` is doubled, printable ASCII (0x20–0x7E) stays as is, and every
 /// other character (umlauts, emoji, control characters) goes into a `\X2\hhhh…\X0\` run of UTF-16
 /// code units in upper-case hex, so characters beyond the BMP become surrogate pairs. This is what
-/// Revit and ArchiCAD write and what every reader accepts.
+/// Revit and ArchiCAD write.
+///
+/// Caveat, measured: IfcOpenShell 0.9.0 reads every BMP character (umlauts, `ß`, CJK) but silently
+/// drops characters written as surrogate pairs, e.g. emoji; it does read the `\X4\0001F3D7\X0\`
+/// form of ISO 10303-21:2002. Names on construction sites rarely leave the BMP.
 pub fn encode_string(text: &str) -> String {
     let mut out = String::with_capacity(text.len() + 2);
     encode_string_into(text, &mut out);
