@@ -411,3 +411,47 @@ fn fleets_follow_docs_fleet_md_and_name_points_of_their_model() {
         }
     }
 }
+
+#[test]
+fn the_feet_export_keeps_the_open_sites_global_ids() {
+    const PRODUCTS: [&str; 10] = [
+        "IFCBUILDINGELEMENTPROXY",
+        "IFCSPATIALZONE",
+        "IFCSLAB",
+        "IFCRAILING",
+        "IFCDOOR",
+        "IFCTRANSFORMER",
+        "IFCGEOGRAPHICELEMENT",
+        "IFCSITE",
+        "IFCBUILDING",
+        "IFCPROJECT",
+    ];
+    let products = |name: &str| -> BTreeMap<String, String> {
+        open(name)
+            .rooted()
+            .filter(|(e, _, _)| PRODUCTS.contains(&e.keyword.as_str()))
+            .map(|(e, gid, _)| (gid, e.keyword.clone()))
+            .collect()
+    };
+    let (metres, feet) = (
+        products("open_site.ifc"),
+        products("open_site_ifc2x3_feet.ifc"),
+    );
+    assert!(feet.len() > 20, "{} products in the feet file", feet.len());
+    for (gid, keyword) in &feet {
+        assert!(
+            metres.contains_key(gid),
+            "feet {keyword} {gid} has no counterpart in open_site.ifc"
+        );
+    }
+    let only_metres: Vec<&String> = metres
+        .iter()
+        .filter(|(g, _)| !feet.contains_key(*g))
+        .map(|(_, k)| k)
+        .collect();
+    assert_eq!(
+        only_metres,
+        ["IFCGEOGRAPHICELEMENT"],
+        "only the terrain changes kind"
+    );
+}

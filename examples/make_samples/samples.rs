@@ -38,6 +38,9 @@ pub enum Schema {
 pub struct Site {
     /// The IFC file name, e.g. `open_site.ifc`.
     pub file: &'static str,
+    /// The model this file exports; seeds every GlobalId, so two exports of one model (the open
+    /// site in IFC4 and in IFC2X3 feet) share their GlobalIds, as Revit's re-exports do.
+    pub model: &'static str,
     /// Schema to write.
     pub schema: Schema,
     /// Whether lengths are written in feet (IfcConversionBasedUnit FOOT).
@@ -260,14 +263,10 @@ pub struct Fleet {
     pub machines: Vec<Machine>,
 }
 
-/// The seed of an element's GlobalId: stable across runs, distinct per file and name.
-fn element_seed(file: &str, name: &str) -> String {
-    format!("{file}/element/{name}")
-}
-
-/// The GlobalId the generator gives the element called `name` in `file`.
-pub fn element_global_id(file: &str, name: &str) -> GlobalId {
-    GlobalId::from_seed(element_seed(file, name).as_bytes())
+/// The GlobalId the generator gives the element called `name` in `model`: stable across runs,
+/// distinct per model and name.
+pub fn element_global_id(model: &str, name: &str) -> GlobalId {
+    GlobalId::from_seed(format!("{model}/element/{name}").as_bytes())
 }
 
 /// Every sample site, in a fixed order.
@@ -315,7 +314,7 @@ fn check_fleets(site: &Site) -> Result<(), Error> {
     {
         by_key.insert(written_name(site, e, index).to_lowercase(), e);
         by_key.insert(
-            element_global_id(site.file, &e.name)
+            element_global_id(site.model, &e.name)
                 .to_string()
                 .to_lowercase(),
             e,
@@ -496,7 +495,7 @@ impl<'a> Emitter<'a> {
     }
 
     fn gid(&self, label: &str) -> Value {
-        GlobalId::from_seed(format!("{}/{label}", self.site.file).as_bytes()).into()
+        GlobalId::from_seed(format!("{}/{label}", self.site.model).as_bytes()).into()
     }
 
     /// A length in metres as a real in file units, rounded to a micro-unit so that feet values
@@ -1145,7 +1144,7 @@ impl<'a> Emitter<'a> {
             .object_type
             .map_or_else(|| Value::str(family(e.class)), Value::str);
         let mut attrs = vec![
-            Value::from(element_global_id(self.site.file, &e.name)),
+            Value::from(element_global_id(self.site.model, &e.name)),
             r(self.owner),
             Value::str(name),
             Value::Null,

@@ -448,6 +448,7 @@ fn open_site(schema: Schema) -> Site {
         } else {
             "open_site.ifc"
         },
+        model: "open_site.ifc",
         schema,
         feet,
         project: (
@@ -685,6 +686,7 @@ fn corridor_site() -> Site {
     elements.extend(helpers());
     let mut site = Site {
         file: "corridor_site.ifc",
+        model: "corridor_site.ifc",
         schema: Schema::Ifc4,
         feet: false,
         project: (
@@ -854,6 +856,7 @@ fn bridge_site() -> Site {
     elements.extend(helpers());
     let mut site = Site {
         file: "bridge_site.ifc",
+        model: "bridge_site.ifc",
         schema: Schema::Ifc4,
         feet: false,
         project: (
@@ -1043,6 +1046,7 @@ fn pit_mine() -> Site {
     elements.extend(helpers());
     let mut site = Site {
         file: "pit_mine.ifc",
+        model: "pit_mine.ifc",
         schema: Schema::Ifc4,
         feet: false,
         project: ("Pit Mine", "Kiesgrube Hardt, Abbauphase 2"),
@@ -1104,7 +1108,7 @@ const MINE_KINDS: [Kind; 4] = [
 /// How a fleet file names a point: its written name, or (every few machines) its GlobalId.
 fn refer(site: &Site, name: &str, by_global_id: bool) -> String {
     if by_global_id {
-        return element_global_id(site.file, name).to_string();
+        return element_global_id(site.model, name).to_string();
     }
     site.elements
         .iter()
