@@ -620,7 +620,8 @@ impl<'a> Emitter<'a> {
             "IFCAPPLICATION",
             vec![
                 r(org),
-                Value::str(env!("CARGO_PKG_VERSION")),
+                // Fixed rather than the crate version, so a version bump leaves the samples as they are.
+                Value::str("1.0"),
                 Value::str("sitefleet sample generator"),
                 Value::str("sitefleet-make-samples"),
             ],
