@@ -9,6 +9,8 @@
 //! - [`DataWriter`]: hands out increasing ids above a given one and collects `#n=IFCNAME(...);` lines,
 //!   both for whole new files and for appending to an existing file's DATA section.
 //! - [`Header`] and [`write_file`]: the HEADER section and the complete file text.
+//! - [`append_to_data_section`]: an existing file's bytes, unchanged, with new entity lines
+//!   inserted before the `ENDSEC;` that closes its DATA section.
 //!
 //! Invariants: everything written is 7-bit ASCII (strings use `\X2\` escapes); reals are finite and
 //! always carry a decimal point; ids handed out by one [`DataWriter`] strictly increase and never repeat.
@@ -62,6 +64,25 @@ pub enum WriteError {
     IdOverflow {
         /// The last id handed out.
         last: u32,
+    },
+    /// The file to append to has no `DATA;` section.
+    #[error("no DATA section to append to")]
+    NoDataSection,
+    /// The last `DATA;` section of the file to append to is never closed by `ENDSEC;`.
+    #[error("line {line}: DATA section is not closed by ENDSEC")]
+    UnterminatedDataSection {
+        /// 1-based line of the `DATA;` keyword.
+        line: usize,
+    },
+    /// The new entities' ids do not start above every id already in the file.
+    #[error(
+        "new entities start at #{first_new}, but the file already uses #{highest_existing}; start the writer after it"
+    )]
+    IdClash {
+        /// The first id the writer handed out.
+        first_new: u32,
+        /// The highest id in the original DATA section.
+        highest_existing: u32,
     },
     /// The FILE_NAME time stamp is not ISO 8601 `YYYY-MM-DDThh:mm:ss` (optionally with offset).
     #[error("header time stamp {0:?} is not ISO 8601 (expected YYYY-MM-DDThh:mm:ss[offset])")]
@@ -420,6 +441,7 @@ fn hash128(bytes: &[u8]) -> u128 {
 /// insert [`DataWriter::text`] before the DATA section's `ENDSEC;`.
 #[derive(Debug, Clone)]
 pub struct DataWriter {
+    after: u32,
     last: u32,
     text: String,
     n_entities: usize,
@@ -429,6 +451,7 @@ impl DataWriter {
     /// A writer whose first entity gets id `after + 1`.
     pub fn starting_after(after: u32) -> DataWriter {
         DataWriter {
+            after,
             last: after,
             text: String::new(),
             n_entities: 0,
@@ -591,6 +614,127 @@ pub fn write_file(header: &Header, data: &DataWriter) -> Result<String, WriteErr
     out.push_str(data.text());
     out.push_str("ENDSEC;\nEND-ISO-10303-21;\n");
     Ok(out)
+}
+
+/// `original` (a STEP file) with `data`'s entity lines inserted just before the `ENDSEC;` that
+/// closes its last DATA section. Every original byte stays where it was: the output is
+/// `original[..at]`, the new lines, `original[at..]`. `ENDSEC;` inside strings and comments is not
+/// mistaken for the keyword. The new lines use the file's line ending (`\r\n` or `\n`) and start
+/// on a line of their own.
+///
+/// # Errors
+/// [`WriteError::NoDataSection`] and [`WriteError::UnterminatedDataSection`] for files without a
+/// closed DATA section, [`WriteError::IdClash`] when `data` did not start after the highest id
+/// in the file.
+pub fn append_to_data_section(original: &[u8], data: &DataWriter) -> Result<Vec<u8>, WriteError> {
+    let scan = scan_data_sections(original);
+    let at = match (scan.last_data_end, scan.open_data_line) {
+        (_, Some(line)) => return Err(WriteError::UnterminatedDataSection { line }),
+        (Some(at), None) => at,
+        (None, None) => return Err(WriteError::NoDataSection),
+    };
+    if !data.is_empty() && data.after < scan.highest_id {
+        return Err(WriteError::IdClash {
+            first_new: data.after.saturating_add(1),
+            highest_existing: scan.highest_id,
+        });
+    }
+    let crlf = original[..at].ends_with(b"\r\n");
+    let mut out = Vec::with_capacity(original.len() + data.text().len() + data.len() + 2);
+    out.extend_from_slice(&original[..at]);
+    if at > 0 && !matches!(original[at - 1], b'\n') && !data.is_empty() {
+        out.extend_from_slice(if crlf { b"\r\n" } else { b"\n" });
+    }
+    for line in data.text().lines() {
+        out.extend_from_slice(line.as_bytes());
+        out.extend_from_slice(if crlf { b"\r\n" } else { b"\n" });
+    }
+    out.extend_from_slice(&original[at..]);
+    Ok(out)
+}
+
+/// What [`append_to_data_section`] needs to know about a file.
+struct DataScan {
+    /// Byte offset of the `ENDSEC` closing the last DATA section.
+    last_data_end: Option<usize>,
+    /// Line of a `DATA` keyword whose section is still open at the end of the file.
+    open_data_line: Option<usize>,
+    /// The highest `#n` defined in any DATA section.
+    highest_id: u32,
+}
+
+/// One pass over the statements of a STEP file, skipping strings (`'...'` with `''`) and
+/// comments (`/* */`), noting where DATA sections open and close and the highest instance id.
+fn scan_data_sections(bytes: &[u8]) -> DataScan {
+    let mut scan = DataScan {
+        last_data_end: None,
+        open_data_line: None,
+        highest_id: 0,
+    };
+    let (mut i, mut line) = (0, 1);
+    // Start of the current statement's first significant byte, and its line.
+    let mut start: Option<(usize, usize)> = None;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'\n' => line += 1,
+            b'\'' => {
+                start.get_or_insert((i, line));
+                i += 1;
+                while i < bytes.len() {
+                    match bytes[i] {
+                        b'\'' if bytes.get(i + 1) == Some(&b'\'') => i += 1,
+                        b'\'' => break,
+                        b'\n' => line += 1,
+                        _ => {}
+                    }
+                    i += 1;
+                }
+            }
+            b'/' if bytes.get(i + 1) == Some(&b'*') => {
+                i += 2;
+                while i < bytes.len() && !(bytes[i] == b'*' && bytes.get(i + 1) == Some(&b'/')) {
+                    if bytes[i] == b'\n' {
+                        line += 1;
+                    }
+                    i += 1;
+                }
+                i += 1;
+            }
+            b';' => {
+                if let Some((s, s_line)) = start.take() {
+                    let statement = &bytes[s..i];
+                    let keyword_end = statement
+                        .iter()
+                        .position(|b| !(b.is_ascii_alphanumeric() || *b == b'_' || *b == b'-'))
+                        .unwrap_or(statement.len());
+                    match &statement[..keyword_end] {
+                        b"DATA" => scan.open_data_line = Some(s_line),
+                        b"ENDSEC" if scan.open_data_line.is_some() => {
+                            scan.open_data_line = None;
+                            scan.last_data_end = Some(s);
+                        }
+                        _ if scan.open_data_line.is_some() && statement.first() == Some(&b'#') => {
+                            let digits = statement[1..]
+                                .iter()
+                                .take_while(|b| b.is_ascii_digit())
+                                .count();
+                            let id = std::str::from_utf8(&statement[1..1 + digits])
+                                .ok()
+                                .and_then(|d| d.parse().ok());
+                            scan.highest_id = scan.highest_id.max(id.unwrap_or(u32::MAX));
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            b if b.is_ascii_whitespace() => {}
+            _ => {
+                start.get_or_insert((i, line));
+            }
+        }
+        i += 1;
+    }
+    scan
 }
 
 #[cfg(test)]
@@ -867,6 +1011,95 @@ mod tests {
         let expected_start = "ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION(('ViewDefinition [CoordinationView_V2.0]'),'2;1');\nFILE_NAME('a.ifc','2027-03-01T07:00:00',('Anna','\\X2\\00D6\\X0\\mer'),(''),";
         assert!(text.starts_with(expected_start), "{text}");
         assert!(text.contains("FILE_SCHEMA(('IFC2X3'));\nENDSEC;\nDATA;\n#1=IFCPERSON($,'M\\X2\\00FC\\X0\\ller');\nENDSEC;\nEND-ISO-10303-21;\n"));
+    }
+
+    fn two_new_entities_after(after: u32) -> DataWriter {
+        let mut data = DataWriter::starting_after(after);
+        data.add("IFCCARTESIANPOINT", vec![Value::reals([1.0, 2.0, 3.0])])
+            .expect("ok");
+        data.add("IFCDIRECTION", vec![Value::reals([0.0, 0.0, 1.0])])
+            .expect("ok");
+        data
+    }
+
+    #[test]
+    fn appending_keeps_every_original_byte_and_inserts_before_endsec() {
+        let original = "ISO-10303-21;\nHEADER;\nFILE_NAME('ENDSEC;',$);\nENDSEC;\nDATA;\n#1=IFCLABEL('a;ENDSEC;b');\n/* ENDSEC; */\n#7=IFCX(#1);\nENDSEC;\nEND-ISO-10303-21;\n";
+        let data = two_new_entities_after(7);
+        let out =
+            String::from_utf8(append_to_data_section(original.as_bytes(), &data).expect("ok"))
+                .expect("utf8");
+        let at = original.rfind("ENDSEC;").expect("endsec");
+        assert_eq!(&out[..at], &original[..at]);
+        assert_eq!(&out[at..at + data.text().len()], data.text());
+        assert_eq!(&out[at + data.text().len()..], &original[at..]);
+    }
+
+    #[test]
+    fn appending_follows_the_files_line_ends_and_starts_a_new_line() {
+        let crlf = "ISO-10303-21;\r\nDATA;\r\n#1=IFCX();\r\nENDSEC;\r\nEND-ISO-10303-21;\r\n";
+        let out = append_to_data_section(crlf.as_bytes(), &two_new_entities_after(1)).expect("ok");
+        let text = String::from_utf8(out).expect("utf8");
+        assert!(text.contains("#1=IFCX();\r\n#2=IFCCARTESIANPOINT((1.,2.,3.));\r\n#3=IFCDIRECTION((0.,0.,1.));\r\nENDSEC;"), "{text}");
+        let one_line = "ISO-10303-21;DATA;#1=IFCX();ENDSEC;END-ISO-10303-21;";
+        let text = String::from_utf8(
+            append_to_data_section(one_line.as_bytes(), &two_new_entities_after(1)).expect("ok"),
+        )
+        .expect("utf8");
+        assert_eq!(
+            text,
+            "ISO-10303-21;DATA;#1=IFCX();\n#2=IFCCARTESIANPOINT((1.,2.,3.));\n#3=IFCDIRECTION((0.,0.,1.));\nENDSEC;END-ISO-10303-21;"
+        );
+    }
+
+    #[test]
+    fn appending_goes_into_the_last_data_section() {
+        let two = "ISO-10303-21;\nDATA;\n#1=IFCX();\nENDSEC;\nDATA;\n#2=IFCX();\nENDSEC;\nEND-ISO-10303-21;\n";
+        let text = String::from_utf8(
+            append_to_data_section(two.as_bytes(), &two_new_entities_after(2)).expect("ok"),
+        )
+        .expect("utf8");
+        assert!(text.ends_with("#2=IFCX();\n#3=IFCCARTESIANPOINT((1.,2.,3.));\n#4=IFCDIRECTION((0.,0.,1.));\nENDSEC;\nEND-ISO-10303-21;\n"), "{text}");
+    }
+
+    #[test]
+    fn appending_refuses_files_without_a_closed_data_section_and_clashing_ids() {
+        let data = two_new_entities_after(5);
+        assert_eq!(
+            append_to_data_section(b"ISO-10303-21;\nHEADER;\nENDSEC;\n", &data),
+            Err(WriteError::NoDataSection)
+        );
+        assert_eq!(
+            append_to_data_section(
+                b"ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n#1=IFCX('ENDSEC;');\n",
+                &data
+            ),
+            Err(WriteError::UnterminatedDataSection { line: 4 })
+        );
+        assert_eq!(
+            append_to_data_section(b"DATA;\n#9=IFCX();\nENDSEC;\n", &data),
+            Err(WriteError::IdClash {
+                first_new: 6,
+                highest_existing: 9
+            })
+        );
+    }
+
+    #[test]
+    fn appending_to_a_committed_sample_keeps_it_as_a_prefix() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/ifc_samples/pit_mine.ifc");
+        let original = std::fs::read(path).expect("sample is committed");
+        let highest = scan_data_sections(&original).highest_id;
+        assert!(highest > 300, "found #{highest}");
+        let data = two_new_entities_after(highest);
+        let out = append_to_data_section(&original, &data).expect("ok");
+        let tail = b"ENDSEC;\nEND-ISO-10303-21;\n";
+        assert_eq!(
+            &out[..original.len() - tail.len()],
+            &original[..original.len() - tail.len()]
+        );
+        assert!(out.ends_with(tail));
+        assert_eq!(out.len(), original.len() + data.text().len());
     }
 
     #[test]
