@@ -739,7 +739,7 @@ fn bridge_terrain(x: f64, y: f64) -> f64 {
 fn bridge_site() -> Site {
     let mut bridge = road(
         "Temporary Bridge:Behelfsbrücke 30m:720001",
-        "Behelfsbrücke über die Baugrube",
+        "Behelfsbrücke zwischen den Baufeldern",
         rect(75.0, 60.0, 105.0, 70.0),
         "BRIDGE DECK",
     );
@@ -997,8 +997,8 @@ fn pit_mine() -> Site {
         ),
         zone(
             "TRANSPORT",
-            "Loading Zone Pit Floor",
-            "Ladestelle Sohle",
+            "Loading Zone Sohle",
+            "Ladestelle auf der Grubensohle",
             Logistic::Loading,
             [80.0, 75.0, 120.0, 95.0],
         ),
@@ -1012,7 +1012,7 @@ fn pit_mine() -> Site {
         zone(
             "CONSTRUCTION",
             "Lager Ost",
-            "Material Store East (Kies / gravel)",
+            "Material Store East (Zuschlagstoffe / aggregates)",
             Logistic::Store,
             [170.0, 60.0, 195.0, 110.0],
         ),
@@ -1066,13 +1066,9 @@ fn pit_mine() -> Site {
     site.fleets.push(fleet(
         &site,
         "pit_mine.fleet.toml",
+        &[("Parking", 6), ("Loading Zone Sohle", 2), ("Lager Ost", 2)],
         &[
-            ("Parking", 6),
-            ("Loading Zone Pit Floor", 2),
-            ("Lager Ost", 2),
-        ],
-        &[
-            ("Loading Zone Pit Floor", 4),
+            ("Loading Zone Sohle", 4),
             ("Unloading Zone Kippe", 4),
             ("Lager Ost", 2),
         ],
