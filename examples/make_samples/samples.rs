@@ -305,51 +305,44 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
 /// Checks that every fleet endpoint names a logistic element and that no point receives more
 /// starts (or more goals) than it has cells plus a ring around it, so distinct cells exist.
 fn check_fleets(site: &Site) -> Result<(), Error> {
-    let mut by_key: BTreeMap<String, &Element> = BTreeMap::new();
-    for (index, e) in site
-        .elements
-        .iter()
-        .enumerate()
-        .filter(|(_, e)| e.logistic.is_some())
-    {
-        by_key.insert(written_name(site, e, index).to_lowercase(), e);
-        by_key.insert(
-            element_global_id(site.model, &e.name)
-                .to_string()
-                .to_lowercase(),
-            e,
-        );
+    // Names match case-insensitively, GlobalIds exactly (they are case-sensitive).
+    let mut by_name: BTreeMap<String, usize> = BTreeMap::new();
+    let mut by_global_id: BTreeMap<String, usize> = BTreeMap::new();
+    for (index, e) in site.elements.iter().enumerate() {
+        if e.logistic.is_some() {
+            by_name.insert(written_name(site, e, index).to_lowercase(), index);
+            by_global_id.insert(element_global_id(site.model, &e.name).to_string(), index);
+        }
     }
     for fleet in &site.fleets {
         let mut ids = std::collections::BTreeSet::new();
-        let mut starts: BTreeMap<&str, usize> = BTreeMap::new();
-        let mut goals: BTreeMap<&str, usize> = BTreeMap::new();
+        let mut starts: BTreeMap<usize, usize> = BTreeMap::new();
+        let mut goals: BTreeMap<usize, usize> = BTreeMap::new();
         for m in &fleet.machines {
             if !ids.insert(&m.id) {
                 return Err(format!("{}: duplicate machine id {}", fleet.file, m.id).into());
             }
             for (end, counts) in [(&m.from, &mut starts), (&m.to, &mut goals)] {
-                let e = by_key.get(&end.to_lowercase()).ok_or_else(|| {
-                    format!(
-                        "{}: {} is not a logistic point of {}",
-                        fleet.file, end, site.file
-                    )
-                })?;
-                *counts.entry(e.name.as_str()).or_default() += 1;
+                let index = by_global_id
+                    .get(end.as_str())
+                    .or_else(|| by_name.get(&end.to_lowercase()))
+                    .ok_or_else(|| {
+                        format!(
+                            "{}: {end} is not a logistic point of {}",
+                            fleet.file, site.file
+                        )
+                    })?;
+                *counts.entry(*index).or_default() += 1;
             }
         }
         for (what, counts) in [("starts", &starts), ("goals", &goals)] {
-            for (name, &n) in counts {
-                let e = site
-                    .elements
-                    .iter()
-                    .find(|e| e.name == *name)
-                    .ok_or_else(|| format!("{}: {name} vanished", fleet.file))?;
-                let cap = capacity_cells(e);
-                if n > cap {
+            for (&index, &n) in counts {
+                let e = &site.elements[index];
+                let room = capacity_cells(e);
+                if n > room {
                     return Err(format!(
-                        "{}: {n} {what} at {name}, which has room for {cap}",
-                        fleet.file
+                        "{}: {n} {what} at {}, which has room for {room}",
+                        fleet.file, e.name
                     )
                     .into());
                 }
@@ -397,8 +390,13 @@ fn fleet_text(site: &Site, fleet: &Fleet) -> String {
     out.push_str("version = 1\nproject_start = \"2027-03-01T07:00:00+01:00\"\n");
     for m in &fleet.machines {
         out.push_str(&format!(
-            "\n[[machine]]\nid = \"{}\"\nkind = \"{}\"\nspeed_kmh = {:.1}\npriority = {}\nfrom = \"{}\"\nto = \"{}\"\n",
-            m.id, m.kind, m.speed_kmh, m.priority, m.from, m.to
+            "\n[[machine]]\nid = {}\nkind = {}\nspeed_kmh = {:.1}\npriority = {}\nfrom = {}\nto = {}\n",
+            toml_string(&m.id),
+            toml_string(m.kind),
+            m.speed_kmh,
+            m.priority,
+            toml_string(&m.from),
+            toml_string(&m.to)
         ));
         if !m.shifts.is_empty() {
             let shifts: Vec<String> = m
@@ -410,6 +408,11 @@ fn fleet_text(site: &Site, fleet: &Fleet) -> String {
         }
     }
     out
+}
+
+/// A TOML basic string: quoted, with `"` and `\\` escaped (names are otherwise plain UTF-8).
+fn toml_string(text: &str) -> String {
+    format!("\"{}\"", text.replace('\\', "\\\\").replace('"', "\\\""))
 }
 
 /// Writes one site as STEP text.
@@ -810,12 +813,6 @@ impl<'a> Emitter<'a> {
         Ok(())
     }
 
-    /// The Revit-style name of an element: IFC4 samples keep the authored name; the IFC2X3
-    /// export names every proxy `Family:Type:ElementId` unless it already has that form.
-    fn written_name(&self, e: &Element, index: usize) -> String {
-        written_name(self.site, e, index)
-    }
-
     fn write_site(&mut self) -> Result<(), Error> {
         let site = self.site;
         let [width, depth] = site.size;
@@ -1139,7 +1136,7 @@ impl<'a> Emitter<'a> {
             }
         };
         let shape = self.product_shape(reps)?;
-        let name = self.written_name(e, index);
+        let name = written_name(self.site, e, index);
         let tag = Value::str(element_tag(e, index));
         let object_type = e
             .object_type
@@ -1351,7 +1348,8 @@ fn element_tag(e: &Element, index: usize) -> String {
         .map_or_else(|| (401_000 + index).to_string(), str::to_owned)
 }
 
-/// The name written for element `index` of `site` (see [`Emitter::written_name`]).
+/// The Revit-style name of element `index` of `site`: IFC4 samples keep the authored name; the
+/// IFC2X3 export names every proxy `Family:Type:ElementId` unless it already has that form.
 pub fn written_name(site: &Site, e: &Element, index: usize) -> String {
     if site.schema == Schema::Ifc4 || e.keep_name || e.name.contains(':') {
         return e.name.clone();
