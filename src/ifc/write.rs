@@ -818,6 +818,31 @@ mod tests {
     }
 
     #[test]
+    fn random_strings_round_trip() {
+        // A fixed-seed xorshift, so the cases are the same on every run.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let pool: Vec<char> = "aZ09 '\\\\/*;,()$#."
+            .chars()
+            .chain(['ä', 'ß', 'Ω', '中', '\u{7f}', '\u{0}', '\u{ffff}', '🏗', '𝄞'])
+            .collect();
+        for _ in 0..2000 {
+            let len = (next() % 12) as usize;
+            let text: String = (0..len)
+                .map(|_| pool[(next() % pool.len() as u64) as usize])
+                .collect();
+            let literal = encode_string(&text);
+            assert!(literal.is_ascii());
+            assert_eq!(decode(&literal), text, "literal {literal}");
+        }
+    }
+
+    #[test]
     fn strings_encode_as_revit_does() {
         assert_eq!(encode_string("it's"), "'it''s'");
         assert_eq!(encode_string("a\\b"), "'a\\\\b'");
