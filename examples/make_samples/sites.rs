@@ -448,6 +448,7 @@ fn open_site(schema: Schema) -> Site {
         } else {
             "open_site.ifc"
         },
+        model: "open_site.ifc",
         schema,
         feet,
         project: (
@@ -685,6 +686,7 @@ fn corridor_site() -> Site {
     elements.extend(helpers());
     let mut site = Site {
         file: "corridor_site.ifc",
+        model: "corridor_site.ifc",
         schema: Schema::Ifc4,
         feet: false,
         project: (
@@ -737,7 +739,7 @@ fn bridge_terrain(x: f64, y: f64) -> f64 {
 fn bridge_site() -> Site {
     let mut bridge = road(
         "Temporary Bridge:Behelfsbrücke 30m:720001",
-        "Behelfsbrücke über die Baugrube",
+        "Behelfsbrücke zwischen den Baufeldern",
         rect(75.0, 60.0, 105.0, 70.0),
         "BRIDGE DECK",
     );
@@ -854,6 +856,7 @@ fn bridge_site() -> Site {
     elements.extend(helpers());
     let mut site = Site {
         file: "bridge_site.ifc",
+        model: "bridge_site.ifc",
         schema: Schema::Ifc4,
         feet: false,
         project: (
@@ -994,8 +997,8 @@ fn pit_mine() -> Site {
         ),
         zone(
             "TRANSPORT",
-            "Loading Zone Pit Floor",
-            "Ladestelle Sohle",
+            "Loading Zone Sohle",
+            "Ladestelle auf der Grubensohle",
             Logistic::Loading,
             [80.0, 75.0, 120.0, 95.0],
         ),
@@ -1009,7 +1012,7 @@ fn pit_mine() -> Site {
         zone(
             "CONSTRUCTION",
             "Lager Ost",
-            "Material Store East (Kies / gravel)",
+            "Material Store East (Zuschlagstoffe / aggregates)",
             Logistic::Store,
             [170.0, 60.0, 195.0, 110.0],
         ),
@@ -1043,6 +1046,7 @@ fn pit_mine() -> Site {
     elements.extend(helpers());
     let mut site = Site {
         file: "pit_mine.ifc",
+        model: "pit_mine.ifc",
         schema: Schema::Ifc4,
         feet: false,
         project: ("Pit Mine", "Kiesgrube Hardt, Abbauphase 2"),
@@ -1062,13 +1066,9 @@ fn pit_mine() -> Site {
     site.fleets.push(fleet(
         &site,
         "pit_mine.fleet.toml",
+        &[("Parking", 6), ("Loading Zone Sohle", 2), ("Lager Ost", 2)],
         &[
-            ("Parking", 6),
-            ("Loading Zone Pit Floor", 2),
-            ("Lager Ost", 2),
-        ],
-        &[
-            ("Loading Zone Pit Floor", 4),
+            ("Loading Zone Sohle", 4),
             ("Unloading Zone Kippe", 4),
             ("Lager Ost", 2),
         ],
@@ -1104,7 +1104,7 @@ const MINE_KINDS: [Kind; 4] = [
 /// How a fleet file names a point: its written name, or (every few machines) its GlobalId.
 fn refer(site: &Site, name: &str, by_global_id: bool) -> String {
     if by_global_id {
-        return element_global_id(site.file, name).to_string();
+        return element_global_id(site.model, name).to_string();
     }
     site.elements
         .iter()
