@@ -1,7 +1,8 @@
 //! Exports: everything sitefleet hands back to the coordinator.
 //!
-//! One file (or folder) per format: [`bcf`] writes BCF 2.1 / 3.0 issue archives. The IFC write-back
-//! with a 4D schedule, the CSV/JSON timetables and the HTML report follow (issues 6 and 7).
+//! One file (or folder) per format: [`bcf`] writes BCF 2.1 / 3.0 issue archives, [`ifc`] appends
+//! property sets and a 4D schedule to the original model, [`timetable`] writes the CSV/JSON
+//! timetables with per-machine KPIs.
 //!
 //! Invariants: every file is written atomically through [`write_atomic`] (a temporary file in
 //! the target directory, then a rename), so a failed export never leaves a half-written file and
@@ -11,6 +12,7 @@ pub mod bcf;
 mod error;
 mod fs;
 pub mod ifc;
+pub mod timetable;
 
 pub use error::ExportError;
 pub use fs::write_atomic;

@@ -1,6 +1,5 @@
 //! The IFC reading layer: opens a STEP file and answers questions about it in metres.
 
-pub mod append;
 mod product;
 pub mod write;
 

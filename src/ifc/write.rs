@@ -232,14 +232,13 @@ pub fn format_real(value: f64) -> Option<String> {
 
 /// Encodes `text` as a STEP string literal including the surrounding quotes.
 ///
-/// ISO 10303-21: `'` is doubled, `\` is doubled, printable ASCII (0x20–0x7E) stays as is, and every
-/// other character (umlauts, emoji, control characters) goes into a `\X2\hhhh…\X0\` run of UTF-16
-/// code units in upper-case hex, so characters beyond the BMP become surrogate pairs. This is what
-/// Revit and ArchiCAD write.
+/// ISO 10303-21: `'` is doubled, `\` is doubled, printable ASCII (0x20–0x7E) stays as is, other
+/// characters of the Basic Multilingual Plane (umlauts, `ß`, CJK, control characters) go into a
+/// `\X2\hhhh…\X0\` run of 4-digit upper-case hex, as Revit and ArchiCAD write them, and characters
+/// beyond it (emoji) into a `\X4\hhhhhhhh…\X0\` run of 8-digit code points.
 ///
-/// Caveat, measured: IfcOpenShell 0.9.0 reads every BMP character (umlauts, `ß`, CJK) but silently
-/// drops characters written as surrogate pairs, e.g. emoji; it does read the `\X4\0001F3D7\X0\`
-/// form of ISO 10303-21:2002. Names on construction sites rarely leave the BMP.
+/// Why not surrogate pairs inside `\X2\`: measured, IfcOpenShell 0.9.0 silently drops characters
+/// written that way, while it reads the `\X4\0001F3D7\X0\` form of ISO 10303-21:2002.
 pub fn encode_string(text: &str) -> String {
     let mut out = String::with_capacity(text.len() + 2);
     encode_string_into(text, &mut out);
@@ -247,31 +246,48 @@ pub fn encode_string(text: &str) -> String {
 }
 
 fn encode_string_into(text: &str, out: &mut String) {
+    /// The escape run currently open.
+    #[derive(PartialEq)]
+    enum Run {
+        None,
+        X2,
+        X4,
+    }
     out.push('\'');
-    let mut in_x2 = false;
+    let mut run = Run::None;
     for c in text.chars() {
         let printable = (' '..='~').contains(&c);
-        if printable && in_x2 {
-            out.push_str("\\X0\\");
-            in_x2 = false;
+        let wanted = if printable {
+            Run::None
+        } else if (c as u32) <= 0xFFFF {
+            Run::X2
+        } else {
+            Run::X4
+        };
+        if wanted != run {
+            if run != Run::None {
+                out.push_str("\\X0\\");
+            }
+            match wanted {
+                Run::X2 => out.push_str("\\X2\\"),
+                Run::X4 => out.push_str("\\X4\\"),
+                Run::None => {}
+            }
+            run = wanted;
         }
         match c {
             '\'' => out.push_str("''"),
             '\\' => out.push_str("\\\\"),
             _ if printable => out.push(c),
+            _ if run == Run::X2 => {
+                let _ = write!(out, "{:04X}", c as u32);
+            }
             _ => {
-                if !in_x2 {
-                    out.push_str("\\X2\\");
-                    in_x2 = true;
-                }
-                let mut units = [0u16; 2];
-                for unit in c.encode_utf16(&mut units) {
-                    let _ = write!(out, "{unit:04X}");
-                }
+                let _ = write!(out, "{:08X}", c as u32);
             }
         }
     }
-    if in_x2 {
+    if run != Run::None {
         out.push_str("\\X0\\");
     }
     out.push('\'');
@@ -848,8 +864,12 @@ mod tests {
         assert_eq!(encode_string("a\\b"), "'a\\\\b'");
         assert_eq!(encode_string("Baustraße"), "'Baustra\\X2\\00DF\\X0\\e'");
         assert_eq!(encode_string("Größe"), "'Gr\\X2\\00F600DF\\X0\\e'");
-        // U+1F3D7 BUILDING CONSTRUCTION is the surrogate pair D83C DFD7.
-        assert_eq!(encode_string("🏗"), "'\\X2\\D83CDFD7\\X0\\'");
+        // U+1F3D7 BUILDING CONSTRUCTION goes into an \X4\ run; switching runs closes the old one.
+        assert_eq!(encode_string("🏗"), "'\\X4\\0001F3D7\\X0\\'");
+        assert_eq!(
+            encode_string("ü🏗a"),
+            "'\\X2\\00FC\\X0\\\\X4\\0001F3D7\\X0\\a'"
+        );
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! IFC write-back: the plan as property sets and a 4D schedule, appended to the original model.
 //!
 //! [`write_back`] appends, inside the DATA section of the original file (whose bytes all stay as
-//! they were, see [`crate::ifc::append`]):
+//! they were, see [`crate::ifc::write::append_to_data_section`]):
 //! - `SiteFleet_Plan` on the IfcSite (or the IfcProject when there is no site): cell size, machines
 //!   planned and held back, sum of costs, makespan, solver, optimality, planning time;
 //! - `SiteFleet_Logistics` on each logistic element: visits, waiting time, peak queue;
@@ -31,8 +31,7 @@ use time::PrimitiveDateTime;
 
 use super::{ExportError, write_atomic};
 use crate::ifc::EntityId;
-use crate::ifc::append::append_entities;
-use crate::ifc::write::{DataWriter, GlobalId, Value, WriteError};
+use crate::ifc::write::{DataWriter, GlobalId, Value, WriteError, append_to_data_section};
 
 /// Which IFC schema family the original model uses (its FILE_SCHEMA).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -168,7 +167,7 @@ pub fn write_back(
             .map_err(|e| invalid(e.to_string()))?;
     }
     let bytes =
-        append_entities(model.bytes, writer.data.text()).map_err(|e| invalid(e.to_string()))?;
+        append_to_data_section(model.bytes, &writer.data).map_err(|e| invalid(e.to_string()))?;
     write_atomic(out, &bytes)?;
     Ok(writer.data.len())
 }
