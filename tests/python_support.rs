@@ -105,7 +105,7 @@ fn fzk_haus_boxes_match_the_corpus_readme() {
     assert_eq!(fzk.elements.iter().filter(|e| is_wall(e)).count(), 13);
     assert_eq!(fzk.of_class("IfcSlab").count(), 4);
     assert_eq!(fzk.of_class("IfcSpace").count(), 7);
-    assert!(fzk.seconds > 0.0);
+    assert!(fzk.seconds > 0.0 && fzk.cpu_seconds.is_some_and(|cpu| cpu > 0.0));
 
     let (lo, hi) = fzk.extent(is_wall).expect("walls have boxes");
     assert_near("wall footprint x", hi[0] - lo[0], 12.0, 0.05);
@@ -448,6 +448,10 @@ fn ios_bboxes_timeout_gives_a_partial_result() {
         partial.elements.len()
     );
     assert!(partial.seconds >= 1.0);
+    assert_eq!(
+        partial.cpu_seconds, None,
+        "no CPU time for an unfinished run"
+    );
 }
 
 #[test]

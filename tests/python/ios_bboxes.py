@@ -5,7 +5,8 @@ usage: ios_bboxes.py FILE.ifc [--threads N] [--timeout S]
 
 Prints one JSON object on stdout:
   {"file": path as given, "schema": schema IfcOpenShell opened, ["schema_renamed_from": name,]
-   "seconds": wall time of open + iterate,
+   "seconds": wall time of open + iterate, "cpu_seconds": CPU time of the same (absent if timed
+              out; on a loaded machine the fairer figure),
    "n_products": products with a body = len(elements) + len(failed) (if timed out: the products
                  with a body representation, counted before iterating),
    "timed_out": bool,
@@ -30,8 +31,7 @@ from ios_common import ifcopenshell, iterate_shapes, native_stdout_silenced, ope
 NON_BODY_IDENTIFIERS = {"axis", "footprint", "annotation", "plan", "profile", "cog",
                         "clearance", "lighting", "survey", "box"}
 NON_BODY_TYPES = {"curve", "curve2d", "curve3d", "annotation2d", "geometriccurveset", "point",
-                  "pointcloud", "geometricset", "boundingbox"}
-BATCH = 64
+                  "pointcloud", "geometricset", "boundingbox", "edge", "vertex"}
 
 
 def has_body(product):
@@ -85,25 +85,23 @@ def work(path, threads, conn):
 
 def stream(path, threads, conn):
     """Open, iterate and retry the failures, sending each piece of the result as it is known."""
-    started = time.perf_counter()
+    started, started_cpu = time.perf_counter(), time.process_time()
     with opened_model(path) as (model, renamed_from):
-        opened = time.perf_counter() - started
+        opened, opened_cpu = time.perf_counter() - started, time.process_time() - started_cpu
         candidates = [p for p in model.by_type("IfcProduct") if has_body(p)]
         conn.send(("header", {"schema": model.schema_identifier,
                               "schema_renamed_from": renamed_from,
                               "n_products": len(candidates)}))
         settings = world_settings()
-        began = time.perf_counter()
-        batch, seen = [], set()
+        began, began_cpu = time.perf_counter(), time.process_time()
+        seen = set()
         for shape in iterate_shapes(settings, model, threads):
             if shape.geometry.verts:
-                batch.append(element_record(shape, model))
+                # One message per element, so that a timeout loses none that were done.
+                conn.send(("element", element_record(shape, model)))
                 seen.add(shape.id)
-            if len(batch) >= BATCH:
-                conn.send(("elements", batch))
-                batch = []
-        conn.send(("elements", batch))
-        conn.send(("iterated", opened + time.perf_counter() - began))
+        conn.send(("iterated", (opened + time.perf_counter() - began,
+                                opened_cpu + time.process_time() - began_cpu)))
         missing = [p for p in candidates if p.id() not in seen]
         # The iterator also meshes products whose only 3D representation has_body() does not
         # count (e.g. a 'Reference' face of a structural member), so count those as well.
@@ -139,10 +137,10 @@ def run(path, threads, timeout):
             break
         if kind == "header":
             result.update({k: v for k, v in payload.items() if v is not None})
-        elif kind == "elements":
-            result["elements"].extend(payload)
+        elif kind == "element":
+            result["elements"].append(payload)
         elif kind == "iterated":
-            result["seconds"] = payload
+            result["seconds"], result["cpu_seconds"] = payload
         elif kind == "n_products":
             result["n_products"] = payload
         elif kind == "failed":

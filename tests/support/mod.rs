@@ -379,6 +379,9 @@ pub struct IosBboxes {
     pub schema_renamed_from: Option<String>,
     /// Wall time of open + geometry iteration, single-threaded, on the machine that made the cache.
     pub seconds: f64,
+    /// CPU time of the same, less sensitive to a loaded machine; `None` when timed out.
+    #[serde(default)]
+    pub cpu_seconds: Option<f64>,
     /// IfcProducts that have a body representation: `elements` + `failed`, unless timed out.
     pub n_products: usize,
     /// True when the iteration hit the time limit: `elements` is then partial (never cached).
