@@ -33,11 +33,9 @@ fn assert_near(what: &str, got: f64, want: f64, tolerance: f64) {
     );
 }
 
-/// `name==version` pins of `tests/python/requirements.txt`.
-fn pinned_requirements() -> Vec<(String, String)> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/requirements.txt");
-    let text =
-        fs::read_to_string(&path).expect("tests/python/requirements.txt is in the repository");
+/// `name==version` pins of a pip requirements file, names lowercased (pip ignores their case).
+fn pins_in(path: &Path) -> Vec<(String, String)> {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     text.lines()
         .map(|line| line.split('#').next().unwrap_or("").trim())
         .filter(|line| !line.is_empty())
@@ -45,9 +43,39 @@ fn pinned_requirements() -> Vec<(String, String)> {
             let (name, version) = line
                 .split_once("==")
                 .unwrap_or_else(|| panic!("requirement {line:?} is not pinned with =="));
-            (name.trim().to_owned(), version.trim().to_owned())
+            (name.trim().to_lowercase(), version.trim().to_owned())
         })
         .collect()
+}
+
+/// `name==version` pins of `tests/python/requirements.txt`.
+fn pinned_requirements() -> Vec<(String, String)> {
+    pins_in(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/requirements.txt"))
+}
+
+/// Our requirements must agree with our constraints (or pip fails on a fresh machine), and must
+/// hold every pin the checkers in shared/tools/bimcheck/ were tested with.
+#[test]
+fn pins_agree_with_the_constraints_and_the_checkers() {
+    let constraints =
+        pins_in(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/constraints.txt"));
+    let ours = pinned_requirements();
+    for pin in &ours {
+        assert!(
+            constraints.contains(pin),
+            "{pin:?} of requirements.txt is not in constraints.txt"
+        );
+    }
+    let Some(shared) = support::require_shared("pins_agree_with_the_constraints_and_the_checkers")
+    else {
+        return;
+    };
+    for pin in pins_in(&shared.join("tools/bimcheck/requirements.txt")) {
+        assert!(
+            ours.contains(&pin),
+            "the checkers need {pin:?}; tests/python/requirements.txt lacks it"
+        );
+    }
 }
 
 #[test]
