@@ -7,8 +7,8 @@ Prints one JSON object on stdout:
   {"file": path as given, "schema": schema IfcOpenShell opened, ["schema_renamed_from": name,]
    "seconds": wall time of open + iterate, "cpu_seconds": CPU time of the same (absent if timed
               out; on a loaded machine the fairer figure),
-   "n_products": products with a body = len(elements) + len(failed) (if timed out: the products
-                 with a body representation, counted before iterating),
+   "n_products": products with a body = len(elements) + len(failed) (if timed out: a lower
+                 bound, the larger of the products with a body representation and len(elements)),
    "timed_out": bool,
    "elements": [{"id", "global_id", "class", "min": [x, y, z], "max": [x, y, z]}],   (metres, world)
    "failed": [{"id", "global_id", "class", "error"}]}
@@ -151,6 +151,9 @@ def run(path, threads, timeout):
             break
         else:  # done
             break
+    if result["timed_out"]:
+        # The count made before iterating misses products that has_body() does not recognise.
+        result["n_products"] = max(result["n_products"], len(result["elements"]))
     if child.is_alive():
         child.terminate()
     child.join(5)
