@@ -244,6 +244,63 @@ fn a_product_ifcopenshell_cannot_mesh_is_reported_as_failed() {
     }
 }
 
+/// Pure Rust: the agreement score counts matches, outliers (worst first), missing and extra ids.
+#[test]
+fn bbox_agreement_scores_matches_outliers_missing_and_extra() {
+    let element = |global_id: &str, min: [f64; 3], max: [f64; 3]| support::IosElement {
+        id: 0,
+        global_id: global_id.to_owned(),
+        class: "IfcWall".to_owned(),
+        min,
+        max,
+    };
+    let ios = IosBboxes {
+        file: "model.ifc".to_owned(),
+        schema: Some("IFC4".to_owned()),
+        schema_renamed_from: None,
+        seconds: 1.0,
+        cpu_seconds: Some(1.0),
+        n_products: 4,
+        timed_out: false,
+        elements: vec![
+            element("exact", [0.0, 0.0, 0.0], [1.0, 1.0, 3.0]),
+            element("near", [5.0, 5.0, 0.0], [6.0, 6.0, 3.0]),
+            element("far", [10.0, 0.0, 0.0], [12.0, 2.0, 3.0]),
+            element("farther", [20.0, 0.0, 0.0], [22.0, 2.0, 3.0]),
+            element("absent", [30.0, 0.0, 0.0], [31.0, 1.0, 3.0]),
+        ],
+        failed: Vec::new(),
+    };
+    let ours = [
+        ("exact", [0.0, 0.0, -5.0], [1.0, 1.0, 9.0]), // z differences do not count
+        ("near", [5.04, 4.97, 0.0], [6.0, 6.02, 3.0]),
+        ("far", [10.0, 0.0, 0.0], [12.2, 2.0, 3.0]),
+        ("farther", [19.5, 0.0, 0.0], [22.0, 2.0, 3.0]),
+        ("ours only", [0.0, 0.0, 0.0], [1.0, 1.0, 1.0]),
+    ];
+    let agreement = support::bbox_agreement(&ios, ours, 0.05);
+    assert_eq!(
+        (agreement.n_compared, agreement.n_within),
+        (4, 2),
+        "{agreement}"
+    );
+    assert_eq!(agreement.missing, ["absent"]);
+    assert_eq!(agreement.extra, ["ours only"]);
+    let outliers: Vec<&str> = agreement
+        .outliers
+        .iter()
+        .map(|(id, _)| id.as_str())
+        .collect();
+    assert_eq!(outliers, ["farther", "far"]);
+    assert_near("worst deviation", agreement.outliers[0].1, 0.5, 1e-12);
+    assert!(!agreement.is_complete());
+    assert!(
+        agreement
+            .to_string()
+            .starts_with("2/5 within 0.05 m, 1 missing, 1 extra; worst: farther 0.500 m")
+    );
+}
+
 /// An axis-aligned box `[x0, x1] × [y0, y1]` (metres) for the synthetic model.
 #[derive(Clone, Copy)]
 struct Rect {

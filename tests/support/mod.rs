@@ -11,7 +11,8 @@
 //! - [`bimcheck`] and its wrappers [`check_ifc`], [`check_bcf`], [`check_schedule`]: run a checker
 //!   from `shared/tools/bimcheck/` and return its [`CheckOutcome`].
 //! - [`ios_bboxes`] and [`ios_blocked_mask`]: IfcOpenShell's element boxes and an independent
-//!   blocked-cell mask, cached in `<target>/ios-cache/` by the SHA-256 of input and script bytes.
+//!   blocked-cell mask, cached in `<target>/ios-cache/` by the SHA-256 of input and script bytes;
+//!   [`bbox_agreement`] scores another set of boxes against IfcOpenShell's.
 //!
 //! Invariants: outside CI a missing `shared/` or Python makes these helpers report "skipping …" and
 //! return `None` (or a skipped outcome); with `CI=true` they panic instead, so corpus and cross-tool
@@ -446,6 +447,100 @@ impl IosBboxes {
                 Some((lo, hi))
             })
     }
+}
+
+/// How a set of element boxes agrees with IfcOpenShell's in XY, the corpus README's figure
+/// ("lite = ios 107/107": each element's XY box within 5 cm of IfcOpenShell's).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BboxAgreement {
+    /// The tolerance used, in metres.
+    pub tolerance: f64,
+    /// Elements that both sides have a box for.
+    pub n_compared: usize,
+    /// Of those, the ones whose four XY bounds all lie within `tolerance` of IfcOpenShell's.
+    pub n_within: usize,
+    /// GlobalIds IfcOpenShell has a box for and the other side has not, sorted.
+    pub missing: Vec<String>,
+    /// GlobalIds the other side has a box for and IfcOpenShell has not, sorted.
+    pub extra: Vec<String>,
+    /// Compared elements beyond `tolerance`: (GlobalId, largest XY bound deviation in metres),
+    /// worst first.
+    pub outliers: Vec<(String, f64)>,
+}
+
+impl BboxAgreement {
+    /// True when every IfcOpenShell box has a counterpart within the tolerance and nothing is extra.
+    pub fn is_complete(&self) -> bool {
+        self.missing.is_empty() && self.extra.is_empty() && self.n_within == self.n_compared
+    }
+}
+
+/// Prints `105/107 within 0.05 m, 2 missing, 0 extra; worst: 2Ab… 0.31 m, …` (at most 5 named).
+impl fmt::Display for BboxAgreement {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}/{} within {} m, {} missing, {} extra",
+            self.n_within,
+            self.n_compared + self.missing.len(),
+            self.tolerance,
+            self.missing.len(),
+            self.extra.len()
+        )?;
+        for (k, (global_id, deviation)) in self.outliers.iter().take(5).enumerate() {
+            let lead = if k == 0 { "; worst: " } else { ", " };
+            write!(f, "{lead}{global_id} {deviation:.3} m")?;
+        }
+        Ok(())
+    }
+}
+
+/// Compares `ours` (GlobalId, min, max in metres, world) with IfcOpenShell's boxes in XY.
+///
+/// An element's deviation is the largest of |Δ min x|, |Δ min y|, |Δ max x|, |Δ max y|. GlobalIds
+/// are matched exactly; a GlobalId given twice keeps its last box.
+pub fn bbox_agreement<'a>(
+    ios: &IosBboxes,
+    ours: impl IntoIterator<Item = (&'a str, [f64; 3], [f64; 3])>,
+    tolerance: f64,
+) -> BboxAgreement {
+    use std::collections::BTreeMap;
+    let mut ours: BTreeMap<&str, ([f64; 3], [f64; 3])> = ours
+        .into_iter()
+        .map(|(id, lo, hi)| (id, (lo, hi)))
+        .collect();
+    let mut agreement = BboxAgreement {
+        tolerance,
+        ..BboxAgreement::default()
+    };
+    for element in &ios.elements {
+        let Some((lo, hi)) = ours.remove(element.global_id.as_str()) else {
+            agreement.missing.push(element.global_id.clone());
+            continue;
+        };
+        agreement.n_compared += 1;
+        let deviation = [
+            lo[0] - element.min[0],
+            lo[1] - element.min[1],
+            hi[0] - element.max[0],
+            hi[1] - element.max[1],
+        ]
+        .iter()
+        .fold(0.0_f64, |worst, d| worst.max(d.abs()));
+        if deviation <= tolerance {
+            agreement.n_within += 1;
+        } else {
+            agreement
+                .outliers
+                .push((element.global_id.clone(), deviation));
+        }
+    }
+    agreement.missing.sort();
+    agreement.extra = ours.into_keys().map(str::to_owned).collect();
+    agreement
+        .outliers
+        .sort_by(|a, b| b.1.total_cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+    agreement
 }
 
 /// IfcOpenShell's element boxes for `ifc`, from `tests/python/ios_bboxes.py` (300 s limit).
