@@ -33,11 +33,9 @@ fn assert_near(what: &str, got: f64, want: f64, tolerance: f64) {
     );
 }
 
-/// `name==version` pins of `tests/python/requirements.txt`.
-fn pinned_requirements() -> Vec<(String, String)> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/requirements.txt");
-    let text =
-        fs::read_to_string(&path).expect("tests/python/requirements.txt is in the repository");
+/// `name==version` pins of a pip requirements file, names lowercased (pip ignores their case).
+fn pins_in(path: &Path) -> Vec<(String, String)> {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     text.lines()
         .map(|line| line.split('#').next().unwrap_or("").trim())
         .filter(|line| !line.is_empty())
@@ -45,9 +43,39 @@ fn pinned_requirements() -> Vec<(String, String)> {
             let (name, version) = line
                 .split_once("==")
                 .unwrap_or_else(|| panic!("requirement {line:?} is not pinned with =="));
-            (name.trim().to_owned(), version.trim().to_owned())
+            (name.trim().to_lowercase(), version.trim().to_owned())
         })
         .collect()
+}
+
+/// `name==version` pins of `tests/python/requirements.txt`.
+fn pinned_requirements() -> Vec<(String, String)> {
+    pins_in(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/requirements.txt"))
+}
+
+/// Our requirements must agree with our constraints (or pip fails on a fresh machine), and must
+/// hold every pin the checkers in shared/tools/bimcheck/ were tested with.
+#[test]
+fn pins_agree_with_the_constraints_and_the_checkers() {
+    let constraints =
+        pins_in(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/constraints.txt"));
+    let ours = pinned_requirements();
+    for pin in &ours {
+        assert!(
+            constraints.contains(pin),
+            "{pin:?} of requirements.txt is not in constraints.txt"
+        );
+    }
+    let Some(shared) = support::require_shared("pins_agree_with_the_constraints_and_the_checkers")
+    else {
+        return;
+    };
+    for pin in pins_in(&shared.join("tools/bimcheck/requirements.txt")) {
+        assert!(
+            ours.contains(&pin),
+            "the checkers need {pin:?}; tests/python/requirements.txt lacks it"
+        );
+    }
 }
 
 #[test]
@@ -105,7 +133,7 @@ fn fzk_haus_boxes_match_the_corpus_readme() {
     assert_eq!(fzk.elements.iter().filter(|e| is_wall(e)).count(), 13);
     assert_eq!(fzk.of_class("IfcSlab").count(), 4);
     assert_eq!(fzk.of_class("IfcSpace").count(), 7);
-    assert!(fzk.seconds > 0.0);
+    assert!(fzk.seconds > 0.0 && fzk.cpu_seconds.is_some_and(|cpu| cpu > 0.0));
 
     let (lo, hi) = fzk.extent(is_wall).expect("walls have boxes");
     assert_near("wall footprint x", hi[0] - lo[0], 12.0, 0.05);
@@ -214,6 +242,63 @@ fn a_product_ifcopenshell_cannot_mesh_is_reported_as_failed() {
         }
         other => panic!("want one box or one failure, got {other:?}"),
     }
+}
+
+/// Pure Rust: the agreement score counts matches, outliers (worst first), missing and extra ids.
+#[test]
+fn bbox_agreement_scores_matches_outliers_missing_and_extra() {
+    let element = |global_id: &str, min: [f64; 3], max: [f64; 3]| support::IosElement {
+        id: 0,
+        global_id: global_id.to_owned(),
+        class: "IfcWall".to_owned(),
+        min,
+        max,
+    };
+    let ios = IosBboxes {
+        file: "model.ifc".to_owned(),
+        schema: Some("IFC4".to_owned()),
+        schema_renamed_from: None,
+        seconds: 1.0,
+        cpu_seconds: Some(1.0),
+        n_products: 4,
+        timed_out: false,
+        elements: vec![
+            element("exact", [0.0, 0.0, 0.0], [1.0, 1.0, 3.0]),
+            element("near", [5.0, 5.0, 0.0], [6.0, 6.0, 3.0]),
+            element("far", [10.0, 0.0, 0.0], [12.0, 2.0, 3.0]),
+            element("farther", [20.0, 0.0, 0.0], [22.0, 2.0, 3.0]),
+            element("absent", [30.0, 0.0, 0.0], [31.0, 1.0, 3.0]),
+        ],
+        failed: Vec::new(),
+    };
+    let ours = [
+        ("exact", [0.0, 0.0, -5.0], [1.0, 1.0, 9.0]), // z differences do not count
+        ("near", [5.04, 4.97, 0.0], [6.0, 6.02, 3.0]),
+        ("far", [10.0, 0.0, 0.0], [12.2, 2.0, 3.0]),
+        ("farther", [19.5, 0.0, 0.0], [22.0, 2.0, 3.0]),
+        ("ours only", [0.0, 0.0, 0.0], [1.0, 1.0, 1.0]),
+    ];
+    let agreement = support::bbox_agreement(&ios, ours, 0.05);
+    assert_eq!(
+        (agreement.n_compared, agreement.n_within),
+        (4, 2),
+        "{agreement}"
+    );
+    assert_eq!(agreement.missing, ["absent"]);
+    assert_eq!(agreement.extra, ["ours only"]);
+    let outliers: Vec<&str> = agreement
+        .outliers
+        .iter()
+        .map(|(id, _)| id.as_str())
+        .collect();
+    assert_eq!(outliers, ["farther", "far"]);
+    assert_near("worst deviation", agreement.outliers[0].1, 0.5, 1e-12);
+    assert!(!agreement.is_complete());
+    assert!(
+        agreement
+            .to_string()
+            .starts_with("2/5 within 0.05 m, 1 missing, 1 extra; worst: farther 0.500 m")
+    );
 }
 
 /// An axis-aligned box `[x0, x1] × [y0, y1]` (metres) for the synthetic model.
@@ -448,6 +533,10 @@ fn ios_bboxes_timeout_gives_a_partial_result() {
         partial.elements.len()
     );
     assert!(partial.seconds >= 1.0);
+    assert_eq!(
+        partial.cpu_seconds, None,
+        "no CPU time for an unfinished run"
+    );
 }
 
 #[test]
