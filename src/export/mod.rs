@@ -11,6 +11,7 @@ pub mod bcf;
 mod error;
 mod fs;
 pub mod ifc;
+pub mod report;
 
 pub use error::ExportError;
 pub use fs::write_atomic;
