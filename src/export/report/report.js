@@ -67,6 +67,22 @@
     cells.forEach(function (c) { if (onGrid(c)) { d.push('M' + c[0] + ' ' + top(c[1]) + 'h1v1h-1z'); } });
     return d.join('');
   }
+  // The boundary of a set of cells: only the unit edges with no neighbour of the set across them.
+  function outlinePath(cells) {
+    var inside = {};
+    cells.forEach(function (c) { if (onGrid(c)) { inside[c[0] + ',' + c[1]] = true; } });
+    var has = function (x, y) { return inside[x + ',' + y] === true; };
+    var d = [];
+    cells.forEach(function (c) {
+      if (!onGrid(c)) { return; }
+      var x = c[0], y = c[1], r = top(y);
+      if (!has(x, y + 1)) { d.push('M' + x + ' ' + r + 'h1'); }
+      if (!has(x, y - 1)) { d.push('M' + x + ' ' + (r + 1) + 'h1'); }
+      if (!has(x - 1, y)) { d.push('M' + x + ' ' + r + 'v1'); }
+      if (!has(x + 1, y)) { d.push('M' + (x + 1) + ' ' + r + 'v1'); }
+    });
+    return d.join('');
+  }
   // Local ISO time arithmetic in UTC, so the clock never depends on the viewer's time zone.
   var START = parseIso(data.project_start);
   function parseIso(text) {
@@ -131,7 +147,8 @@
   function drawPoints(parent, withLabels) {
     data.points.forEach(function (point) {
       var group = svg('g', { 'class': 'point', 'data-point': point.name }, parent);
-      svg('path', { d: cellsPath(point.cells), fill: '#ffffff', 'fill-opacity': 0.55, stroke: '#1d2430', 'stroke-width': unit * 0.12, 'stroke-dasharray': unit * 0.35 + ' ' + unit * 0.2 }, group);
+      svg('path', { d: cellsPath(point.cells), fill: '#ffffff', 'fill-opacity': 0.55 }, group);
+      svg('path', { d: outlinePath(point.cells), fill: 'none', stroke: '#1d2430', 'stroke-width': unit * 0.14, 'stroke-linecap': 'square' }, group);
       if (onGrid(point.access)) {
         var ax = point.access[0] + 0.5, ay = top(point.access[1]) + 0.5, r = Math.max(0.3, unit * 0.35);
         svg('path', { d: 'M' + ax + ' ' + (ay - r) + 'L' + (ax + r) + ' ' + ay + 'L' + ax + ' ' + (ay + r) + 'L' + (ax - r) + ' ' + ay + 'Z', fill: '#1d2430', stroke: '#fff', 'stroke-width': unit * 0.08 }, group);
@@ -267,11 +284,11 @@
       html('span', {}, labels, num(range[0], 2));
       html('span', {}, labels, num(range[1], 2));
     }
-    var items = [['hatch', 'Blocked (no machine may enter)'], ['point', 'Logistic point; ◆ access cell'], ['start', '● start · □ goal · line: planned path']];
+    var items = [['hatch', 'Blocked (no machine may enter)'], ['point', 'Logistic point · ◆ access cell'], ['start', '● start · □ goal · line: planned path']];
     items.forEach(function (it) {
       var row = html('div', { 'class': 'item' }, legend);
       if (it[0] === 'hatch') { html('span', { 'class': 'swatch hatch' }, row); }
-      if (it[0] === 'point') { html('span', { 'class': 'swatch', style: 'background:#fff;border:1.5px dashed #1d2430' }, row); }
+      if (it[0] === 'point') { html('span', { 'class': 'swatch', style: 'background:#fff;border:1.5px solid #1d2430' }, row); }
       if (it[0] === 'start') { html('span', { 'class': 'swatch', style: 'background:#0072b2;border-radius:50%' }, row); }
       html('span', {}, row, it[1]);
     });
@@ -509,7 +526,8 @@
     suggestionCards.forEach(function (card, i) { card.classList.toggle('selected', i === index); });
     var list = index === null ? data.suggestions : [data.suggestions[index]];
     list.forEach(function (s) {
-      svg('path', { d: cellsPath(s.cells), fill: '#cc79a7', 'fill-opacity': 0.35, stroke: '#cc79a7', 'stroke-width': unit * 0.25 }, suggestionLayer);
+      svg('path', { d: cellsPath(s.cells), fill: '#cc79a7', 'fill-opacity': 0.35 }, suggestionLayer);
+      svg('path', { d: outlinePath(s.cells), fill: 'none', stroke: '#a0406f', 'stroke-width': unit * 0.3, 'stroke-linecap': 'square' }, suggestionLayer);
     });
   }
   (function suggestions() {
