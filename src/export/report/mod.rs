@@ -18,6 +18,34 @@
 //! with `data-machine`, `data-cell-x` and `data-cell-y`, the element `#timeline` carries
 //! `data-step` and `data-clock`, and `window.sitefleetReport.seek(t)` moves the animation.
 //!
+//! ```
+//! use sitefleet::export::report::{GridView, MachineView, ReportData, render_html};
+//!
+//! let data = ReportData {
+//!     title: "yard.ifc — 1 machine".into(),
+//!     grid: GridView {
+//!         width: 3,
+//!         height: 2,
+//!         cell_size_m: 5.0,
+//!         blocked: vec![false; 6],
+//!         ..GridView::default()
+//!     },
+//!     machines: vec![MachineView {
+//!         id: "</script>".into(),
+//!         kind: "dumper".into(),
+//!         path: vec![[0, 0], [1, 0], [2, 1]],
+//!         step_seconds: 4.0,
+//!         ..MachineView::default()
+//!     }],
+//!     project_start: "2027-03-01T07:00:00".into(),
+//!     ..ReportData::default()
+//! };
+//! assert_eq!(data.check(), Ok(()));
+//! let page = render_html(&data);
+//! assert!(page.contains(r#"\u003c/script\u003e"#), "the id is escaped inside the JSON");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! Invariants: rendering is pure and deterministic (same data, same bytes); no text from the
 //! data can end the JSON script element or inject markup, because `<`, `>` and `&` are written
 //! as JSON `\u` escapes and the title is HTML-escaped.

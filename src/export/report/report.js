@@ -150,7 +150,7 @@
       svg('path', { d: cellsPath(point.cells), fill: '#ffffff', 'fill-opacity': 0.55 }, group);
       svg('path', { d: outlinePath(point.cells), fill: 'none', stroke: '#1d2430', 'stroke-width': unit * 0.14, 'stroke-linecap': 'square' }, group);
       if (onGrid(point.access)) {
-        var ax = point.access[0] + 0.5, ay = top(point.access[1]) + 0.5, r = Math.max(0.3, unit * 0.35);
+        var ax = point.access[0] + 0.5, ay = top(point.access[1]) + 0.5, r = Math.max(unit * 0.45, Math.min(0.22, unit * 1.2));
         svg('path', { d: 'M' + ax + ' ' + (ay - r) + 'L' + (ax + r) + ' ' + ay + 'L' + ax + ' ' + (ay + r) + 'L' + (ax - r) + ' ' + ay + 'Z', fill: '#1d2430', stroke: '#fff', 'stroke-width': unit * 0.08 }, group);
       }
       if (withLabels) {
@@ -205,10 +205,12 @@
   var markerRadius = Math.max(unit * 0.7, Math.min(0.3, unit * 1.6));
   machines.forEach(function (m) {
     if (!m.path.length) { return; }
-    var points = m.path.map(function (c) { return (c[0] + 0.5) + ',' + (top(c[1]) + 0.5); }).join(' ');
-    // A white casing keeps the path readable over any layer colour.
-    svg('polyline', { points: points, stroke: '#fff', 'stroke-width': unit * 0.6, 'stroke-opacity': 0.85 }, pathLayer);
-    svg('polyline', { points: points, stroke: m.colour, 'stroke-width': unit * 0.3, 'data-machine': m.view.id }, pathLayer);
+    m.points = m.path.map(function (c) { return (c[0] + 0.5) + ',' + (top(c[1]) + 0.5); });
+    // A white casing keeps the path readable over any layer colour. The stretch already driven
+    // is drawn thin and faded, the stretch ahead at full strength; seek() moves the split.
+    svg('polyline', { points: m.points.join(' '), stroke: '#fff', 'stroke-width': unit * 0.6, 'stroke-opacity': 0.85 }, pathLayer);
+    m.driven = svg('polyline', { stroke: m.colour, 'stroke-width': unit * 0.16, 'stroke-opacity': 0.55 }, pathLayer);
+    m.ahead = svg('polyline', { stroke: m.colour, 'stroke-width': unit * 0.3, 'data-machine': m.view.id }, pathLayer);
     var start = m.path[0], goal = m.path[m.path.length - 1];
     svg('rect', { x: goal[0] + 0.5 - markerRadius * 0.7, y: top(goal[1]) + 0.5 - markerRadius * 0.7, width: markerRadius * 1.4, height: markerRadius * 1.4, fill: 'none', stroke: m.colour, 'stroke-width': unit * 0.2 }, pathLayer);
     svg('circle', { cx: start[0] + 0.5, cy: top(start[1]) + 0.5, r: markerRadius * 0.35, fill: m.colour }, pathLayer);
@@ -238,7 +240,7 @@
     });
     var cellNote = svg('text', { x: x0 + lengthCells + unit * 2.5, y: y0 + barH, 'font-size': unit * 0.85, fill: '#5b6576' }, g);
     cellNote.textContent = '1 cell = ' + num(cellSize, 2).replace(/\.?0+$/, '') + ' m';
-    var nx = W - unit * 2, ny = H + strip * 0.5, len = Math.min(strip * 0.36, unit * 1.4);
+    var nx = W - unit * 2, ny = H + strip * 0.6, len = unit * 0.95;
     var arrow = svg('g', { 'class': 'north-arrow', transform: 'translate(' + nx + ' ' + ny + ') rotate(' + (-(grid.north_deg || 0)) + ')' }, map);
     svg('path', { d: 'M0 ' + (-len) + 'L' + (len * 0.45) + ' ' + len + 'L0 ' + (len * 0.5) + 'Z', fill: '#1d2430' }, arrow);
     svg('path', { d: 'M0 ' + (-len) + 'L' + (-len * 0.45) + ' ' + len + 'L0 ' + (len * 0.5) + 'Z', fill: '#fff', stroke: '#1d2430', 'stroke-width': unit * 0.08 }, arrow);
@@ -376,6 +378,9 @@
       m.marker.setAttribute('data-cell-x', c[0]);
       m.marker.setAttribute('data-cell-y', c[1]);
       m.marker.setAttribute('data-step', t);
+      var split = Math.min(t, m.points.length - 1);
+      m.driven.setAttribute('points', m.points.slice(0, split + 1).join(' '));
+      m.ahead.setAttribute('points', m.points.slice(split).join(' '));
       if (m.label) {
         m.label.setAttribute('x', cx + markerRadius * 1.15);
         m.label.setAttribute('y', cy - markerRadius * 0.9);
@@ -414,6 +419,11 @@
   document.addEventListener('keydown', function (event) {
     if (event.target && /INPUT|SELECT|TEXTAREA|BUTTON/.test(event.target.tagName) && event.target !== slider) { return; }
     if (event.key === ' ') { event.preventDefault(); playButton.click(); }
+    if (event.target !== slider && (event.key === 'ArrowRight' || event.key === 'ArrowLeft')) {
+      event.preventDefault();
+      pause();
+      seek(step + (event.key === 'ArrowRight' ? 1 : -1));
+    }
   });
 
   // ---- conflicts -------------------------------------------------------------------------
