@@ -446,3 +446,26 @@ fn a_screenshot_is_saved_as_an_artifact() {
     assert_eq!((width, height), (1400, 1000));
     std::fs::copy(&page, artifacts.join("report.html")).unwrap();
 }
+
+#[test]
+fn a_report_without_machines_or_conflicts_still_renders() {
+    let Some(chromium) = chromium() else { return };
+    let mut data = report();
+    data.machines.clear();
+    data.kpis.clear();
+    data.conflicts = ConflictView::default();
+    data.suggestions.clear();
+    data.grid.layers.clear();
+    let dir = tempfile::tempdir().unwrap();
+    let page = dir.path().join("report.html");
+    write_report(&page, &data).unwrap();
+    // `run_chromium` fails if the script throws; the empty states must be said, not left blank.
+    let dom = dump_dom(&chromium, &page, "t=3");
+    assert!(tags_with(&dom, "circle", "machine-marker").is_empty());
+    assert_eq!(
+        attr(&tags_with(&dom, "div", "id=\"timeline\"")[0], "data-step"),
+        "0"
+    );
+    assert!(dom.contains("No machine took part in a conflict."));
+    assert!(dom.contains("No layout change improved the plan."));
+}
