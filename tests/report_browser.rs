@@ -469,3 +469,24 @@ fn a_report_without_machines_or_conflicts_still_renders() {
     assert!(dom.contains("No machine took part in a conflict."));
     assert!(dom.contains("No layout change improved the plan."));
 }
+
+#[test]
+fn a_machine_named_in_the_link_is_focused() {
+    let Some(chromium) = chromium() else { return };
+    let (_dir, page) = written_report();
+    let dom = dump_dom(&chromium, &page, "t=0&machine=TR-02");
+    let focused = tags_with(&dom, "tr", "focused");
+    assert_eq!(
+        focused.len(),
+        2,
+        "its row in the fleet list and in the timetable"
+    );
+    assert!(
+        focused
+            .iter()
+            .all(|row| attr(row, "data-machine") == "TR-02")
+    );
+    // The two other machines' path and marker groups are faded.
+    assert_eq!(tags_with(&dom, "g", "opacity=\"0.18\"").len(), 4);
+    assert_eq!(tags_with(&dom, "g", "opacity=\"1\"").len(), 2);
+}

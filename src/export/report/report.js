@@ -206,21 +206,39 @@
   machines.forEach(function (m) {
     if (!m.path.length) { return; }
     m.points = m.path.map(function (c) { return (c[0] + 0.5) + ',' + (top(c[1]) + 0.5); });
+    m.pathGroup = svg('g', { 'class': 'machine-path' }, pathLayer);
+    m.markerGroup = svg('g', { 'class': 'machine' }, markerLayer);
     // A white casing keeps the path readable over any layer colour. The stretch already driven
     // is drawn thin and faded, the stretch ahead at full strength; seek() moves the split.
-    svg('polyline', { points: m.points.join(' '), stroke: '#fff', 'stroke-width': unit * 0.6, 'stroke-opacity': 0.85 }, pathLayer);
-    m.driven = svg('polyline', { stroke: m.colour, 'stroke-width': unit * 0.16, 'stroke-opacity': 0.55 }, pathLayer);
-    m.ahead = svg('polyline', { stroke: m.colour, 'stroke-width': unit * 0.3, 'data-machine': m.view.id }, pathLayer);
+    svg('polyline', { points: m.points.join(' '), stroke: '#fff', 'stroke-width': unit * 0.6, 'stroke-opacity': 0.85 }, m.pathGroup);
+    m.driven = svg('polyline', { stroke: m.colour, 'stroke-width': unit * 0.16, 'stroke-opacity': 0.55 }, m.pathGroup);
+    m.ahead = svg('polyline', { stroke: m.colour, 'stroke-width': unit * 0.3, 'data-machine': m.view.id }, m.pathGroup);
     var start = m.path[0], goal = m.path[m.path.length - 1];
-    svg('rect', { x: goal[0] + 0.5 - markerRadius * 0.7, y: top(goal[1]) + 0.5 - markerRadius * 0.7, width: markerRadius * 1.4, height: markerRadius * 1.4, fill: 'none', stroke: m.colour, 'stroke-width': unit * 0.2 }, pathLayer);
-    svg('circle', { cx: start[0] + 0.5, cy: top(start[1]) + 0.5, r: markerRadius * 0.35, fill: m.colour }, pathLayer);
-    m.marker = svg('circle', { 'class': 'machine-marker', 'data-machine': m.view.id, r: markerRadius, fill: m.colour, stroke: '#fff', 'stroke-width': unit * 0.18 }, markerLayer);
+    svg('rect', { x: goal[0] + 0.5 - markerRadius * 0.7, y: top(goal[1]) + 0.5 - markerRadius * 0.7, width: markerRadius * 1.4, height: markerRadius * 1.4, fill: 'none', stroke: m.colour, 'stroke-width': unit * 0.2 }, m.pathGroup);
+    svg('circle', { cx: start[0] + 0.5, cy: top(start[1]) + 0.5, r: markerRadius * 0.35, fill: m.colour }, m.pathGroup);
+    m.marker = svg('circle', { 'class': 'machine-marker', 'data-machine': m.view.id, r: markerRadius, fill: m.colour, stroke: '#fff', 'stroke-width': unit * 0.18 }, m.markerGroup);
     var title = svg('title', {}, m.marker);
     title.textContent = m.view.id + ' (' + m.view.kind + ')';
     if (machines.length <= 40) {
-      m.label = svg('text', { 'font-size': unit * 0.95, 'font-weight': 700, fill: '#1d2430', 'class': 'halo', 'stroke-width': unit * 0.32, 'pointer-events': 'none' }, markerLayer);
+      m.label = svg('text', { 'font-size': unit * 0.95, 'font-weight': 700, fill: '#1d2430', 'class': 'halo', 'stroke-width': unit * 0.32, 'pointer-events': 'none' }, m.markerGroup);
       m.label.textContent = m.view.id;
     }
+  });
+
+  // Clicking a machine (marker or table row) fades the others; clicking it again shows all.
+  var focused = null;
+  function focusMachine(index) {
+    focused = focused === index ? null : index;
+    machines.forEach(function (m, i) {
+      var faded = focused !== null && i !== focused;
+      [m.pathGroup, m.markerGroup].forEach(function (g) { if (g) { g.setAttribute('opacity', faded ? 0.18 : 1); } });
+    });
+    document.querySelectorAll('tr[data-index]').forEach(function (row) {
+      row.classList.toggle('focused', focused !== null && Number(row.getAttribute('data-index')) === focused);
+    });
+  }
+  machines.forEach(function (m, i) {
+    if (m.marker) { m.marker.addEventListener('click', function () { focusMachine(i); }); }
   });
 
   // Scale bar and north arrow, in the strip below the grid.
@@ -356,7 +374,8 @@
     ['', 'Machine', 'Cell', 'Clock', 'Status'].forEach(function (h) { html('th', {}, head, h); });
     var body = html('tbody', {}, table);
     return machines.map(function (m) {
-      var row = html('tr', { 'data-machine': m.view.id }, body);
+      var row = html('tr', { 'data-machine': m.view.id, 'data-index': m.index }, body);
+      row.addEventListener('click', function () { focusMachine(m.index); });
       html('span', { 'class': 'dot', style: 'background:' + m.colour }, html('td', {}, row));
       html('td', {}, row, m.view.id);
       return { cell: html('td', {}, row), clock: html('td', {}, row), status: html('td', {}, row) };
@@ -616,7 +635,9 @@
         });
       }
       sorted.forEach(function (r) {
-        var tr = html('tr', { 'data-machine': r.m.view.id }, body);
+        var tr = html('tr', { 'data-machine': r.m.view.id, 'data-index': r.m.index }, body);
+        tr.addEventListener('click', function () { focusMachine(r.m.index); });
+        if (focused === r.m.index) { tr.classList.add('focused'); }
         columns.forEach(function (col) {
           var td = html('td', {}, tr);
           if (col.cell) { col.cell(td, r); return; }
@@ -648,5 +669,8 @@
   var params = new URLSearchParams(location.hash.replace(/^#/, ''));
   seek(params.get('t') || 0);
   for (var n = Math.max(0, Math.min(maxStep, parseInt(params.get('steps') || '0', 10) || 0)); n > 0; n--) { stepForward(); }
-  window.sitefleetReport = { seek: seek, stepForward: stepForward, play: play, pause: pause, maxStep: maxStep };
+  // `#machine=TR-02` opens with that machine in focus, for links in e-mails and minutes.
+  var focusIndex = machines.findIndex(function (m) { return m.view.id === params.get('machine'); });
+  if (focusIndex >= 0) { focusMachine(focusIndex); }
+  window.sitefleetReport = { seek: seek, stepForward: stepForward, play: play, pause: pause, focusMachine: focusMachine, maxStep: maxStep };
 })();
