@@ -1,3 +1,27 @@
 //! The site grid: rules that map IFC products to roles, and the weighted layers they rasterise into.
 //!
-//! Not built yet (issue 3); this module is the place for it.
+//! Main types: [`Rules`] (the validated rules file, `rules.rs`) decides a [`Role`] for every
+//! [`crate::ifc::Product`] and says why.
+//!
+//! Invariants: never sees STEP (only [`crate::ifc::Product`] values); deterministic; never
+//! panics on input.
+
+mod danger;
+mod error;
+pub mod geometry;
+mod grid;
+mod layers;
+mod logistics;
+mod rules;
+#[cfg(test)]
+mod testutil;
+
+pub use danger::{DangerObject, cell_distance, danger_field};
+pub use error::SiteError;
+pub use grid::{ImportOptions, MAX_CELLS, MappingRecord, SiteGrid};
+pub use layers::{Blocked, Layers};
+pub use logistics::LogisticPoint;
+pub use rules::{
+    DEFAULT_RULES, Decision, GridConfig, Ground, LayerValues, MatchContext, Role, Rule, RuleParams,
+    Rules, Weights,
+};
