@@ -768,7 +768,7 @@ pub(crate) fn display_name(p: &Product) -> String {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::ifc::PropertyValue;
     use crate::site::testutil::product;

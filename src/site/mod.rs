@@ -12,6 +12,8 @@ pub mod geometry;
 mod grid;
 mod layers;
 mod logistics;
+mod output;
+mod picture;
 mod rules;
 #[cfg(test)]
 mod testutil;
@@ -21,6 +23,10 @@ pub use error::SiteError;
 pub use grid::{ImportOptions, MAX_CELLS, MappingRecord, SiteGrid};
 pub use layers::{Blocked, Layers};
 pub use logistics::LogisticPoint;
+pub use output::{
+    GRID_JSON_VERSION, grid_json, mapping_csv, movingai_map, write_all, write_atomic,
+};
+pub use picture::render_png;
 pub use rules::{
     DEFAULT_RULES, Decision, GridConfig, Ground, LayerValues, MatchContext, Role, Rule, RuleParams,
     Rules, Weights,
