@@ -8,6 +8,7 @@
 
 mod danger;
 mod error;
+mod fleet;
 pub mod geometry;
 mod grid;
 mod layers;
@@ -20,6 +21,7 @@ mod testutil;
 
 pub use danger::{DangerObject, cell_distance, danger_field};
 pub use error::SiteError;
+pub use fleet::{Fleet, Machine, Shift, Trip};
 pub use grid::{ImportOptions, MAX_CELLS, MappingRecord, SiteGrid};
 pub use layers::{Blocked, Layers};
 pub use logistics::LogisticPoint;

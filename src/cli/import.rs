@@ -1,0 +1,96 @@
+//! `sitefleet import SITE.ifc [--rules F] [--cell-size M] --out DIR`: the site grid of a model.
+//!
+//! Reads the IFC, maps every product through the rules, rasterises the grid and writes
+//! `grid.json`, `grid.map`, `mapping.csv` and `grid.png` into DIR, then prints what it
+//! understood: the grid, the blocking choices, roles found, logistic points and warnings.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use super::Failure;
+use crate::ifc::Model;
+use crate::site::{Blocked, ImportOptions, Rules, SiteGrid, write_all};
+
+/// Arguments of `sitefleet import`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The IFC file of the site (IFC2X3, IFC4 or IFC4X3).
+    pub file: PathBuf,
+    /// A rules file replacing the built-in rules/default.toml.
+    #[arg(long, value_name = "FILE")]
+    pub rules: Option<PathBuf>,
+    /// Cell edge in metres (default: the rules file's [grid] cell_size, 10 m).
+    #[arg(long, value_name = "M")]
+    pub cell_size: Option<f64>,
+    /// Directory for grid.json, grid.map, mapping.csv and grid.png (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// Runs `sitefleet import`.
+pub fn run(args: &Args) -> Result<(), Failure> {
+    let rules = match &args.rules {
+        Some(path) => Rules::load(path).map_err(Failure::bad_input)?,
+        None => Rules::builtin(),
+    };
+    let model = Model::open(&args.file).map_err(Failure::bad_input)?;
+    let options = ImportOptions {
+        cell_size: args.cell_size,
+        true_north_deg: None,
+    };
+    let grid = SiteGrid::build(model.products(), &rules, &options)
+        .with_context(|| format!("cannot build the site grid of {}", args.file.display()))
+        .map_err(Failure::bad_input)?;
+    let files = write_all(&grid, &rules.source, &args.out).map_err(Failure::internal)?;
+
+    println!(
+        "{}: {} x {} cells of {} m, origin ({:.2}, {:.2}), {} products",
+        args.file.display(),
+        grid.width,
+        grid.height,
+        grid.cell_size,
+        grid.origin[0],
+        grid.origin[1],
+        grid.mapping.len()
+    );
+    println!(
+        "blocking: an obstacle blocks a cell it covers by >= {:.0} %; a fence blocks every cell its outline crosses (supercover), except where a gate overlaps",
+        grid.obstacle_cover * 100.0
+    );
+    let mut reasons: BTreeMap<Blocked, usize> = BTreeMap::new();
+    for b in grid.layers.blocked.iter().flatten() {
+        *reasons.entry(*b).or_default() += 1;
+    }
+    let n_free = grid.layers.blocked.iter().filter(|b| b.is_none()).count();
+    let reasons: Vec<String> = reasons.iter().map(|(r, n)| format!("{n} {r:?}")).collect();
+    println!("cells: {n_free} free; blocked: {}", if reasons.is_empty() { "none".to_string() } else { reasons.join(", ") });
+    let mut roles: BTreeMap<String, usize> = BTreeMap::new();
+    for m in &grid.mapping {
+        *roles.entry(m.role.map_or_else(|| "unmapped".to_string(), |r| r.to_string())).or_default() += 1;
+    }
+    let roles: Vec<String> = roles.iter().map(|(r, n)| format!("{r} {n}")).collect();
+    println!("roles: {}", roles.join(", "));
+    for p in &grid.points {
+        println!(
+            "  {:<9} {:<32} {}  {} cells, access ({}, {})",
+            p.role.to_string(),
+            p.name,
+            p.global_id,
+            p.cells.len(),
+            p.access[0],
+            p.access[1]
+        );
+    }
+    for o in &grid.danger_objects {
+        println!("  danger    {:<32} C_o {} radius {} m", o.name, o.intensity, o.radius);
+    }
+    for w in model.warnings().iter().map(ToString::to_string).chain(grid.warnings.iter().cloned()) {
+        eprintln!("warning: {w}");
+    }
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
