@@ -637,7 +637,7 @@ impl Frame {
     /// The area each cell of the grid shares with `footprint` (cells with area > 0, sorted).
     /// Each polygon is first clipped to the row band, so a long road costs little per cell.
     pub fn coverage(&self, footprint: &MultiPolygon<f64>) -> Vec<(usize, f64)> {
-        let mut acc: BTreeMap<usize, f64> = BTreeMap::new();
+        let mut acc: Vec<(usize, f64)> = Vec::new();
         for poly in &footprint.0 {
             let Some(b) = bounds(&MultiPolygon(vec![poly.clone()])) else {
                 continue;
@@ -661,12 +661,21 @@ impl Frame {
                     let c = j as usize * self.width + i as usize;
                     let a = clipped_area(&band, &self.rect(c));
                     if a > 1e-9 {
-                        *acc.entry(c).or_default() += a;
+                        acc.push((c, a));
                     }
                 }
             }
         }
-        acc.into_iter().collect()
+        // Polygons of one footprint do not overlap, but two may share a cell: add them up.
+        acc.sort_unstable_by_key(|&(c, _)| c);
+        let mut out: Vec<(usize, f64)> = Vec::with_capacity(acc.len());
+        for (c, a) in acc {
+            match out.last_mut() {
+                Some((last, sum)) if *last == c => *sum += a,
+                _ => out.push((c, a)),
+            }
+        }
+        out
     }
 
     /// Cells crossed by the outline of `footprint` (supercover of every ring edge).

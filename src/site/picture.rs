@@ -200,6 +200,8 @@ pub fn render_png(grid: &SiteGrid) -> Vec<u8> {
     let (mx, my) = (margin, margin);
     let l = &grid.layers;
     let max_danger = l.danger.iter().copied().fold(0.0, f64::max);
+    let gentle = l.slope.iter().copied().fold(f64::INFINITY, f64::min);
+    let safe = l.safety.iter().copied().fold(f64::INFINITY, f64::min);
     let at = |i: i64, j: i64| (mx + i * cp, my + (gh - 1 - j) * cp);
 
     for j in 0..gh {
@@ -224,7 +226,7 @@ pub fn render_png(grid: &SiteGrid) -> Vec<u8> {
             };
             c.fill(x0, y0, cp, cp, base);
             if l.blocked[idx].is_none() {
-                if l.slope[idx] > l.slope.iter().copied().fold(f64::INFINITY, f64::min) {
+                if l.slope[idx] > gentle {
                     for k in (0..cp).step_by(4) {
                         c.line(
                             [(x0 + k) as f64, (y0 + cp - 1) as f64],
@@ -234,7 +236,7 @@ pub fn render_png(grid: &SiteGrid) -> Vec<u8> {
                         );
                     }
                 }
-                if l.safety[idx] > l.safety.iter().copied().fold(f64::INFINITY, f64::min) {
+                if l.safety[idx] > safe {
                     for y in y0..y0 + cp {
                         for x in x0..x0 + cp {
                             c.blend(x, y, UNSAFE, 0.35);
