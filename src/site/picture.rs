@@ -4,7 +4,8 @@
 //! the paper's figure colours), steep cells hatched, unsafe cells tinted violet, the danger
 //! penalty as a red heat overlay, obstacles blue, fences black, impassable slopes brown,
 //! unknown or outside cells dark grey. Logistic zones are outlined in white with their access
-//! cell marked and labelled in a tiny 3×5 bitmap font. A north arrow (true north when the model
+//! cell marked and labelled in a tiny 3×5 bitmap font (labels only where they stay readable:
+//! cells of at least 8 px or at most 30 points). A north arrow (true north when the model
 //! says, else grid north, marked "GRID N") and a scale bar sit on the map; a legend on the right.
 
 use super::grid::SiteGrid;
