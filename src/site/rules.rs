@@ -1038,6 +1038,7 @@ mod tests {
             ("Transformer Station", Role::Danger),
             ("origin", Role::Ignore),
             ("geo-reference", Role::Ignore),
+            ("Generator:Diesel 100kVA:7", Role::Danger),
         ];
         for (name, want) in cases {
             let p = product("IfcBuildingElementProxy").name(name).build();
