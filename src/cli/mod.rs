@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod inspect;
 
 /// `sitefleet`: plans construction-site machine fleets from IFC models.
@@ -24,6 +25,8 @@ pub struct Cli {
 pub enum Command {
     /// Print what an IFC file holds: schema, units, georeferencing, classes, spatial tree, warnings.
     Inspect(inspect::Args),
+    /// Measure throughput: `bench import FILES…` times parse + index + footprints per file.
+    Bench(bench::Args),
 }
 
 /// Why a command failed, and so which exit code it ends with.
@@ -57,6 +60,7 @@ impl Failure {
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
+        Command::Bench(args) => bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

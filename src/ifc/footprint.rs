@@ -1,0 +1,382 @@
+//! Products and their world-space shapes: footprints, z-ranges, terrain triangles.
+//!
+//! The mesher (`step.rs`) gives world-space triangles; here they become an XY footprint, the
+//! union of the projected triangles with holes kept. When the mesher fails, cruder shapes stand
+//! in, best first: the hull of the representation's points (including IfcBoundingBox corners),
+//! then the placement point. Every fallback is a warning naming the product; no product is
+//! dropped.
+//!
+//! Invariant: every coordinate leaving this file is finite and within [`COORDINATE_LIMIT`] metres.
+
+use geo::{ConvexHull, Coord, LineString, MultiPoint, MultiPolygon, Point, Polygon};
+
+use super::EntityId;
+use super::entity::Attribute;
+use super::error::{IfcError, WarningKind};
+use super::model::Builder;
+use super::product::{Product, Shape, ShapeSource};
+use super::relations::{self, PsetCache, Relations};
+use super::step::{self, ProductGeometry};
+
+/// The largest coordinate magnitude accepted, in metres. Real files do reach 6e8 m (the corpus's
+/// `450--wall--big-bounding-box-output.ifc`), so only far beyond that is refused outright.
+pub const COORDINATE_LIMIT: f64 = 1.0e10;
+
+/// Beyond this distance from the origin (metres, about the Earth's diameter) a product is
+/// accepted with a warning: it cannot be on a site.
+const FAR_AWAY: f64 = 1.3e7;
+
+/// Classes whose triangles are kept as terrain surfaces.
+const TERRAIN_CLASSES: [&str; 3] = ["IfcSite", "IfcGeographicElement", "IfcGeotechnicalElement"];
+
+/// Most nodes walked when collecting a representation's points for the fallback hull.
+const FALLBACK_WALK_LIMIT: usize = 200_000;
+
+/// Builds one [`Product`] per IfcProduct, in file order.
+pub(crate) fn build_products(
+    b: &mut Builder<'_>,
+    relations: &Relations,
+    metres_per_unit: f64,
+) -> Result<Vec<Product>, IfcError> {
+    let ids = b.product_ids();
+    let raw_ids: Vec<u32> = ids.iter().map(|id| id.0).collect();
+    let geometries = step::mesh_products(b.bytes, b.spans(), &raw_ids, metres_per_unit);
+    let mut cache = PsetCache::default();
+    let mut products = Vec::with_capacity(ids.len());
+    for (id, geometry) in ids.into_iter().zip(geometries) {
+        let entity = b.decode_required(id)?;
+        let text_of = |name: &str| {
+            b.attr_index(&entity.class, name)
+                .and_then(|i| entity.text(i))
+                .map(str::to_string)
+        };
+        let long_name = text_of("LongName");
+        let object_type = text_of("ObjectType");
+        let predefined_type = b
+            .attr_index(&entity.class, "PredefinedType")
+            .and_then(|i| entity.get(i).as_enum())
+            .map(str::to_string);
+        let representation = b
+            .attr_index(&entity.class, "Representation")
+            .and_then(|i| entity.ref_at(i));
+        let class_path = b.class_path(id).to_vec();
+        let is_terrain = class_path
+            .iter()
+            .any(|c| TERRAIN_CLASSES.contains(&c.as_str()));
+        let shape = shape(b, id, representation, geometry, is_terrain, metres_per_unit)?;
+        products.push(Product {
+            id,
+            class: entity.class.clone(),
+            class_path,
+            global_id: entity.text(0).unwrap_or("").to_string(),
+            name: entity.text(2).map(str::to_string),
+            long_name,
+            description: entity.text(3).map(str::to_string),
+            object_type,
+            predefined_type,
+            property_sets: relations::property_sets(b, relations, &mut cache, id, metres_per_unit),
+            classifications: relations::classifications(b, relations, id),
+            materials: relations::materials(b, relations, id),
+            parent: relations.parent_of(id),
+            shape,
+        });
+    }
+    Ok(products)
+}
+
+fn shape(
+    b: &mut Builder<'_>,
+    id: EntityId,
+    representation: Option<EntityId>,
+    geometry: ProductGeometry,
+    is_terrain: bool,
+    metres_per_unit: f64,
+) -> Result<Shape, IfcError> {
+    let transform = match geometry.placement {
+        Some(Ok(m)) => Some(m),
+        Some(Err(reason)) => {
+            b.warn(
+                Some(id),
+                WarningKind::Placement,
+                format!("placement not resolved ({reason}); using the origin"),
+            );
+            None
+        }
+        None => None,
+    };
+    let origin = transform.map(|m| [m[12], m[13], m[14]]);
+    if let Some(o) = origin {
+        check_point(b, id, "placement origin", o)?;
+        let far = o.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
+        if far > FAR_AWAY {
+            b.warn(Some(id), WarningKind::Placement, format!("placed {far:.3e} m from the origin, farther than any site; check units and placements"));
+        }
+    }
+    for v in &geometry.vertices {
+        check_point(b, id, "mesh vertex", *v)?;
+    }
+    let mut shape = Shape {
+        footprint: MultiPolygon(Vec::new()),
+        z_range: origin.map(|o| (o[2], o[2])),
+        origin,
+        triangles: Vec::new(),
+        source: ShapeSource::None,
+    };
+    if representation.is_none() {
+        return Ok(shape);
+    }
+    if !geometry.triangles.is_empty() {
+        shape.z_range = z_range(geometry.vertices.iter());
+        shape.footprint = union_of_triangles(&geometry.vertices, &geometry.triangles);
+        shape.source = ShapeSource::Mesh;
+        if shape.footprint.0.is_empty() {
+            // Only vertical faces (a wall face, a plate standing up): its hull is the footprint.
+            shape.footprint = hull(geometry.vertices.iter());
+            shape.source = ShapeSource::VertexProjection;
+        }
+        if is_terrain {
+            shape.triangles = geometry
+                .triangles
+                .iter()
+                .map(|t| t.map(|i| geometry.vertices[i as usize]))
+                .collect();
+        }
+        return Ok(shape);
+    }
+    let reason = geometry
+        .mesh_error
+        .unwrap_or_else(|| "the mesher produced no triangles".into());
+    let points = representation_points(
+        b,
+        representation.into_iter().collect(),
+        transform,
+        metres_per_unit,
+    );
+    for p in &points {
+        check_point(b, id, "representation point", *p)?;
+    }
+    if points.is_empty() {
+        let what = if origin.is_some() {
+            "only the placement point is known"
+        } else {
+            "no position is known"
+        };
+        b.warn(
+            Some(id),
+            WarningKind::NoGeometry,
+            format!("body not meshed ({reason}); {what}"),
+        );
+        shape.source = ShapeSource::PlacementPoint;
+    } else {
+        b.warn(
+            Some(id),
+            WarningKind::GeometryFallback,
+            format!(
+                "body not meshed ({reason}); footprint is the hull of its {} representation points",
+                points.len()
+            ),
+        );
+        shape.z_range = z_range(points.iter());
+        shape.footprint = hull(points.iter());
+        shape.source = ShapeSource::VertexProjection;
+    }
+    Ok(shape)
+}
+
+fn check_point(
+    b: &Builder<'_>,
+    id: EntityId,
+    what: &'static str,
+    p: [f64; 3],
+) -> Result<(), IfcError> {
+    match p
+        .iter()
+        .find(|c| !c.is_finite() || c.abs() > COORDINATE_LIMIT)
+    {
+        Some(&value) => Err(IfcError::AbsurdCoordinate {
+            at: b.location(id),
+            what,
+            value,
+            limit: COORDINATE_LIMIT,
+        }),
+        None => Ok(()),
+    }
+}
+
+fn z_range<'a>(points: impl Iterator<Item = &'a [f64; 3]>) -> Option<(f64, f64)> {
+    points.fold(None, |range, p| match range {
+        None => Some((p[2], p[2])),
+        Some((lo, hi)) => Some((lo.min(p[2]), hi.max(p[2]))),
+    })
+}
+
+/// The XY union of the triangles that have area in plan; vertical ones add nothing.
+fn union_of_triangles(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> MultiPolygon<f64> {
+    // Below this plan area (m²) a triangle is a vertical face seen edge-on.
+    const MIN_AREA: f64 = 1e-8;
+    let polygons: Vec<Polygon<f64>> = triangles
+        .iter()
+        .filter_map(|t| {
+            let [a, b, c] = t.map(|i| vertices[i as usize]);
+            let twice_area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+            (twice_area.abs() / 2.0 > MIN_AREA).then(|| {
+                let ring = [a, b, c, a].map(|p| Coord { x: p[0], y: p[1] });
+                Polygon::new(LineString::from(ring.to_vec()), Vec::new())
+            })
+        })
+        .collect();
+    if polygons.is_empty() {
+        return MultiPolygon(Vec::new());
+    }
+    geo::unary_union(&polygons)
+}
+
+fn hull<'a>(points: impl Iterator<Item = &'a [f64; 3]>) -> MultiPolygon<f64> {
+    let points: MultiPoint<f64> = points.map(|p| Point::new(p[0], p[1])).collect();
+    MultiPolygon(vec![points.convex_hull()])
+}
+
+/// Every point reachable from the representation (IfcCartesianPoint, point lists, bounding box
+/// corners), placed by the product's transform only: inner item placements are ignored, which
+/// is why this is a fallback.
+fn representation_points(
+    b: &Builder<'_>,
+    mut stack: Vec<EntityId>,
+    transform: Option<[f64; 16]>,
+    metres_per_unit: f64,
+) -> Vec<[f64; 3]> {
+    let mut seen = rustc_hash::FxHashSet::default();
+    let mut local = Vec::new();
+    while let Some(id) = stack.pop() {
+        if seen.len() >= FALLBACK_WALK_LIMIT || !seen.insert(id) {
+            continue;
+        }
+        let Some(entity) = b.decode_optional(id) else {
+            continue;
+        };
+        match entity.class.as_str() {
+            "IfcCartesianPoint" => {
+                if let Some(p) = coordinates(entity.get(0)) {
+                    local.push(p);
+                }
+            }
+            "IfcCartesianPointList3D" | "IfcCartesianPointList2D" => {
+                local.extend(
+                    entity
+                        .get(0)
+                        .as_list()
+                        .unwrap_or(&[])
+                        .iter()
+                        .filter_map(coordinates),
+                );
+            }
+            "IfcBoundingBox" => {
+                let corner = entity
+                    .ref_at(0)
+                    .and_then(|c| b.decode_optional(c))
+                    .and_then(|c| coordinates(c.get(0)));
+                let dims = [1, 2, 3].map(|i| entity.get(i).as_f64());
+                if let (Some(c), [Some(dx), Some(dy), Some(dz)]) = (corner, dims) {
+                    for k in 0..8 {
+                        let pick = |bit: usize, d: f64| if k & bit != 0 { d } else { 0.0 };
+                        local.push([c[0] + pick(1, dx), c[1] + pick(2, dy), c[2] + pick(4, dz)]);
+                    }
+                }
+            }
+            // Placements and directions hold points too, but they are not shape.
+            "IfcAxis2Placement3D"
+            | "IfcAxis2Placement2D"
+            | "IfcLocalPlacement"
+            | "IfcDirection"
+            | "IfcGeometricRepresentationContext"
+            | "IfcGeometricRepresentationSubContext" => {}
+            _ => {
+                for attr in &entity.attributes {
+                    stack.extend(attr.refs());
+                }
+            }
+        }
+    }
+    local
+        .into_iter()
+        .map(|p| {
+            let p = p.map(|c| c * metres_per_unit);
+            match transform {
+                Some(m) => [
+                    m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12],
+                    m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13],
+                    m[2] * p[0] + m[6] * p[1] + m[10] * p[2] + m[14],
+                ],
+                None => p,
+            }
+        })
+        .collect()
+}
+
+fn coordinates(attr: &Attribute) -> Option<[f64; 3]> {
+    let list = attr.as_list()?;
+    let x = list.first()?.as_f64()?;
+    let y = list.get(1)?.as_f64()?;
+    let z = list.get(2).and_then(Attribute::as_f64).unwrap_or(0.0);
+    Some([x, y, z])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geo::Area;
+
+    #[test]
+    fn the_union_of_a_box_mesh_is_its_plan_and_vertical_faces_add_nothing() {
+        // A 2 × 1 box: top and bottom as two triangles each, plus one vertical face.
+        let v = [
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [2.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 3.0],
+            [2.0, 0.0, 3.0],
+            [2.0, 1.0, 3.0],
+            [0.0, 1.0, 3.0],
+        ];
+        let t = [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7], [0, 1, 5]];
+        let footprint = union_of_triangles(&v, &t);
+        assert_eq!(footprint.0.len(), 1);
+        assert!((footprint.unsigned_area() - 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_ring_of_triangles_keeps_its_hole() {
+        // Four trapezoids (each two triangles) around a 1 × 1 hole in a 3 × 3 square.
+        let v = [
+            [0.0, 0.0, 0.0],
+            [3.0, 0.0, 0.0],
+            [3.0, 3.0, 0.0],
+            [0.0, 3.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [2.0, 1.0, 0.0],
+            [2.0, 2.0, 0.0],
+            [1.0, 2.0, 0.0],
+        ];
+        let t = [
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],
+        ];
+        let footprint = union_of_triangles(&v, &t);
+        assert_eq!(footprint.0.len(), 1);
+        assert_eq!(footprint.0[0].interiors().len(), 1);
+        assert!((footprint.unsigned_area() - 8.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn z_range_spans_all_points() {
+        let pts = [[0.0, 0.0, -1.0], [0.0, 0.0, 4.0]];
+        assert_eq!(z_range(pts.iter()), Some((-1.0, 4.0)));
+    }
+}

@@ -1,0 +1,244 @@
+//! The one file that names `ifc_lite_core` and `ifc_lite_geometry` types.
+//!
+//! Everything the rest of `ifc` needs from those crates goes through the functions here, in our
+//! own types: the record scan ([`scan`]), attribute decoding ([`decode`]), schema facts
+//! ([`SchemaFacts`]) and meshing ([`mesh_products`]). Their releases break often; when they do,
+//! only this file changes.
+//!
+//! Invariants: no function here panics on input; spans handed to [`decode`] come from [`scan`]
+//! over the same bytes.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use ifc_lite_core::{AttributeValue, EntityDecoder, EntityIndex, EntityScanner, SchemaVersion};
+use ifc_lite_geometry::GeometryRouter;
+
+use super::EntityId;
+use super::entity::{Attribute, Entity};
+
+/// One instance found by the scan: its id, raw keyword and byte span (`#` to `;` inclusive).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RawRecord<'a> {
+    pub id: u32,
+    pub keyword: &'a str,
+    pub start: usize,
+    pub end: usize,
+}
+
+/// Scans the DATA section from `from`, yielding every well-formed record in file order.
+///
+/// Records the scanner cannot close are skipped here; the caller sees them as non-blank gaps
+/// between consecutive records and reports them.
+pub(crate) fn scan(bytes: &[u8], from: usize) -> impl Iterator<Item = RawRecord<'_>> {
+    let mut scanner = EntityScanner::new_at(bytes, from);
+    std::iter::from_fn(move || {
+        scanner
+            .next_entity()
+            .map(|(id, keyword, start, end)| RawRecord {
+                id,
+                keyword,
+                start,
+                end,
+            })
+    })
+}
+
+/// Decodes the record at `start..end` into an [`Entity`]; `class` is the caller's canonical name.
+///
+/// # Errors
+/// The parser's message when the record does not tokenize.
+pub(crate) fn decode(
+    bytes: &[u8],
+    start: usize,
+    end: usize,
+    class: &str,
+) -> Result<Entity, String> {
+    let span = bytes
+        .get(start..end)
+        .ok_or_else(|| "record span outside the file".to_string())?;
+    let (id, _, tokens) = ifc_lite_core::parse_entity(span).map_err(|e| e.to_string())?;
+    let attributes = tokens
+        .iter()
+        .map(|token| convert(&AttributeValue::from_token(token)))
+        .collect();
+    Ok(Entity {
+        id: EntityId(id),
+        class: class.to_string(),
+        attributes,
+    })
+}
+
+fn convert(value: &AttributeValue) -> Attribute {
+    match value {
+        AttributeValue::EntityRef(id) => Attribute::Ref(EntityId(*id)),
+        AttributeValue::String(s) => Attribute::Text(s.clone()),
+        AttributeValue::Integer(i) => Attribute::Integer(*i),
+        AttributeValue::Float(x) => Attribute::Real(*x),
+        AttributeValue::Binary(hex) => Attribute::Binary(hex.clone()),
+        AttributeValue::Enum(e) => Attribute::Enum(e.clone()),
+        AttributeValue::List(items) => Attribute::List(items.iter().map(convert).collect()),
+        AttributeValue::Typed { name, value } => {
+            Attribute::Typed(name.to_string(), Box::new(convert(value)))
+        }
+        AttributeValue::Null => Attribute::Null,
+        AttributeValue::Derived => Attribute::Derived,
+    }
+}
+
+/// The first `FILE_SCHEMA` identifier of the header, as written.
+pub(crate) fn declared_schema(bytes: &[u8]) -> Option<String> {
+    ifc_lite_core::declared_schema_bounded(bytes)
+}
+
+/// Class names, supertypes and attribute order from the bundled EXPRESS schemas.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SchemaFacts(SchemaVersion);
+
+impl SchemaFacts {
+    /// The facts for a header schema name (`IFC4X3_RC4` → the IFC4X3 family), if bundled.
+    pub fn for_header(name: &str) -> Option<SchemaFacts> {
+        SchemaVersion::from_file_schema(name).map(SchemaFacts)
+    }
+
+    /// The class and its supertypes, nearest first, canonically spelled; `None` if unknown.
+    pub fn class_path(self, keyword: &str) -> Option<Vec<String>> {
+        let mut info = self.0.entity_info(keyword)?;
+        let mut path = vec![pascal_case(info.name)];
+        // The EXPRESS graph is a tree; the bound only guards against a corrupt registry.
+        for _ in 0..64 {
+            let Some(parent) = info.parent.and_then(|p| self.0.entity_info(p)) else {
+                break;
+            };
+            path.push(pascal_case(parent.name));
+            info = parent;
+        }
+        Some(path)
+    }
+
+    /// The attribute names of `class` in STEP order (inherited first).
+    pub fn attribute_names(self, class: &str) -> Option<&'static [&'static str]> {
+        self.0.attribute_names(class)
+    }
+}
+
+/// `IFCWALLSTANDARDCASE` → `IfcWallStandardCase`, as the schema spells it.
+fn pascal_case(upper: &str) -> String {
+    ifc_lite_core::IfcType::from_str(upper).name().to_string()
+}
+
+/// What the mesher produced for one product, in world coordinates and metres.
+#[derive(Debug, Default)]
+pub(crate) struct ProductGeometry {
+    /// The world transform of the product's placement (column-major 4×4), or why it failed.
+    pub placement: Option<Result<[f64; 16], String>>,
+    /// Vertices in world metres.
+    pub vertices: Vec<[f64; 3]>,
+    /// Triangles as vertex indices.
+    pub triangles: Vec<[u32; 3]>,
+    /// Why the body could not be meshed, if it could not.
+    pub mesh_error: Option<String>,
+}
+
+/// Meshes and places `products` (ids with their spans) with `ifc-lite-geometry`.
+///
+/// `spans` indexes every record of the file; `unit_scale` is metres per file length unit, as
+/// resolved by our own unit code (the mesher is told, not asked). A product whose mesher call
+/// panics gets a `mesh_error` instead of bringing the process down.
+pub(crate) fn mesh_products(
+    bytes: &[u8],
+    spans: impl Iterator<Item = (u32, usize, usize)>,
+    products: &[u32],
+    unit_scale: f64,
+) -> Vec<ProductGeometry> {
+    let mut index = EntityIndex::default();
+    index.extend(spans.map(|(id, start, end)| (id, (start, end))));
+    let mut decoder = EntityDecoder::with_index(bytes, index);
+    // The decoder would resolve the length unit itself; seed ours so both agree by construction.
+    let plane_angle = decoder.plane_angle_to_radians();
+    decoder.seed_unit_scales(unit_scale, plane_angle);
+    let router = GeometryRouter::with_scale(unit_scale);
+    products
+        .iter()
+        .map(|&id| {
+            catch_unwind(AssertUnwindSafe(|| mesh_one(&router, &mut decoder, id))).unwrap_or_else(
+                |_| ProductGeometry {
+                    mesh_error: Some("the mesher panicked on this product".into()),
+                    ..ProductGeometry::default()
+                },
+            )
+        })
+        .collect()
+}
+
+fn mesh_one(router: &GeometryRouter, decoder: &mut EntityDecoder, id: u32) -> ProductGeometry {
+    let mut out = ProductGeometry::default();
+    let entity = match decoder.decode_by_id(id) {
+        Ok(entity) => entity,
+        Err(e) => {
+            out.mesh_error = Some(e.to_string());
+            return out;
+        }
+    };
+    out.placement = Some(
+        router
+            .resolve_scaled_placement(&entity, decoder)
+            .map_err(|e| e.to_string()),
+    );
+    match router.process_element_parts(&entity, decoder) {
+        Ok(parts) => {
+            for mesh in parts {
+                let base = out.vertices.len() as u32;
+                let [ox, oy, oz] = mesh.origin;
+                out.vertices.extend(mesh.positions.chunks_exact(3).map(|p| {
+                    [
+                        ox + f64::from(p[0]),
+                        oy + f64::from(p[1]),
+                        oz + f64::from(p[2]),
+                    ]
+                }));
+                let n_vertices = out.vertices.len() as u32 - base;
+                out.triangles.extend(
+                    mesh.indices
+                        .chunks_exact(3)
+                        .filter(|t| t.iter().all(|&i| i < n_vertices))
+                        .map(|t| [base + t[0], base + t[1], base + t[2]]),
+                );
+            }
+        }
+        Err(e) => out.mesh_error = Some(e.to_string()),
+    }
+    out
+}
+
+/// Tokenizes the record at `start..end`, pushing every reference it holds onto `refs`.
+///
+/// Returns the reference held by the first attribute, if any (IfcLocalPlacement's
+/// PlacementRelTo, used for cycle detection).
+///
+/// # Errors
+/// The parser's message when the record does not tokenize.
+pub(crate) fn record_refs(
+    bytes: &[u8],
+    start: usize,
+    end: usize,
+    refs: &mut Vec<u32>,
+) -> Result<Option<u32>, String> {
+    let span = bytes
+        .get(start..end)
+        .ok_or_else(|| "record span outside the file".to_string())?;
+    let (_, _, tokens) = ifc_lite_core::parse_entity(span).map_err(|e| e.to_string())?;
+    fn walk(token: &ifc_lite_core::Token<'_>, refs: &mut Vec<u32>) {
+        match token {
+            ifc_lite_core::Token::EntityRef(id) => refs.push(*id),
+            ifc_lite_core::Token::List(items) | ifc_lite_core::Token::TypedValue(_, items) => {
+                items.iter().for_each(|t| walk(t, refs));
+            }
+            _ => {}
+        }
+    }
+    tokens.iter().for_each(|t| walk(t, refs));
+    Ok(match tokens.first() {
+        Some(ifc_lite_core::Token::EntityRef(id)) => Some(*id),
+        _ => None,
+    })
+}
