@@ -14,6 +14,7 @@ use super::EntityId;
 use super::entity::Attribute;
 use super::error::{IfcError, WarningKind};
 use super::model::Builder;
+use super::parallel::map_chunks;
 use super::product::{Product, Shape, ShapeSource};
 use super::relations::{self, PsetCache, Relations};
 use super::step::{self, ProductGeometry};
@@ -41,9 +42,21 @@ pub(crate) fn build_products(
     let ids = b.product_ids();
     let raw_ids: Vec<u32> = ids.iter().map(|id| id.0).collect();
     let geometries = step::mesh_products(b.bytes, b.spans(), &raw_ids, metres_per_unit);
+    // Unions are the costly part of the shapes; compute them on all cores, in product order.
+    let unions = map_chunks(
+        geometries.len(),
+        8,
+        || (),
+        |(), range| {
+            geometries[range]
+                .iter()
+                .map(|g| union_of_triangles(&g.vertices, &g.triangles))
+                .collect()
+        },
+    );
     let mut cache = PsetCache::default();
     let mut products = Vec::with_capacity(ids.len());
-    for (id, geometry) in ids.into_iter().zip(geometries) {
+    for ((id, geometry), union) in ids.into_iter().zip(geometries).zip(unions) {
         let entity = b.decode_required(id)?;
         let text_of = |name: &str| {
             b.attr_index(&entity.class, name)
@@ -63,7 +76,15 @@ pub(crate) fn build_products(
         let is_terrain = class_path
             .iter()
             .any(|c| TERRAIN_CLASSES.contains(&c.as_str()));
-        let shape = shape(b, id, representation, geometry, is_terrain, metres_per_unit)?;
+        let shape = shape(
+            b,
+            id,
+            representation,
+            geometry,
+            union,
+            is_terrain,
+            metres_per_unit,
+        )?;
         products.push(Product {
             id,
             class: entity.class.clone(),
@@ -89,6 +110,7 @@ fn shape(
     id: EntityId,
     representation: Option<EntityId>,
     geometry: ProductGeometry,
+    union: MultiPolygon<f64>,
     is_terrain: bool,
     metres_per_unit: f64,
 ) -> Result<Shape, IfcError> {
@@ -127,7 +149,7 @@ fn shape(
     }
     if !geometry.triangles.is_empty() {
         shape.z_range = z_range(geometry.vertices.iter());
-        shape.footprint = union_of_triangles(&geometry.vertices, &geometry.triangles);
+        shape.footprint = union;
         shape.source = ShapeSource::Mesh;
         if shape.footprint.0.is_empty() {
             // Only vertical faces (a wall face, a plate standing up): its hull is the footprint.

@@ -26,6 +26,7 @@ mod error;
 mod footprint;
 mod georef;
 mod model;
+mod parallel;
 mod product;
 mod relations;
 mod step;

@@ -14,6 +14,7 @@ use rustc_hash::FxHashMap;
 use super::entity::Entity;
 use super::error::{IfcError, Location, Warning, WarningKind};
 use super::georef::{Georef, read_georef};
+use super::parallel::map_chunks;
 use super::product::Product;
 use super::relations::Relations;
 use super::step::{self, SchemaFacts};
@@ -675,35 +676,48 @@ fn check_references(
     path: &Path,
     warnings: &mut Vec<Warning>,
 ) -> Result<(), IfcError> {
-    let mut refs = Vec::new();
+    let records = &index.records;
+    let checks = map_chunks(records.len(), 4096, Vec::new, |refs, range| {
+        records[range]
+            .iter()
+            .map(|record| {
+                refs.clear();
+                let first =
+                    step::record_refs(bytes, record.start, record.end, refs).map_err(|found| {
+                        IfcError::Syntax {
+                            at: Location {
+                                path: path.to_path_buf(),
+                                line: line_at(bytes, record.start),
+                                entity: Some(EntityId(record.id)),
+                            },
+                            expected: "a well-formed entity instance",
+                            found,
+                        }
+                    })?;
+                let dangling: Vec<u32> = refs
+                    .iter()
+                    .copied()
+                    .filter(|t| !index.by_id.contains_key(t))
+                    .collect();
+                let parent = first.filter(|_| Some(record.class) == local_placement_class);
+                Ok((dangling, parent))
+            })
+            .collect::<Vec<Result<_, IfcError>>>()
+    });
     let mut relative_to: FxHashMap<u32, u32> = FxHashMap::default();
-    for record in &index.records {
-        refs.clear();
-        let at = || Location {
-            path: path.to_path_buf(),
-            line: line_at(bytes, record.start),
-            entity: Some(EntityId(record.id)),
-        };
-        let first =
-            step::record_refs(bytes, record.start, record.end, &mut refs).map_err(|found| {
-                IfcError::Syntax {
-                    at: at(),
-                    expected: "a well-formed entity instance",
-                    found,
-                }
-            })?;
-        for &target in &refs {
-            if !index.by_id.contains_key(&target) {
-                warnings.push(Warning {
-                    entity: Some(EntityId(record.id)),
-                    message: format!("refers to #{target}, which is not defined (line {}); the reference is ignored", at().line),
-                    kind: WarningKind::DanglingReference,
-                });
-            }
+    for (record, check) in records.iter().zip(checks) {
+        let (dangling, parent) = check?;
+        for target in dangling {
+            warnings.push(Warning {
+                entity: Some(EntityId(record.id)),
+                message: format!(
+                    "refers to #{target}, which is not defined (line {}); the reference is ignored",
+                    line_at(bytes, record.start)
+                ),
+                kind: WarningKind::DanglingReference,
+            });
         }
-        if Some(record.class) == local_placement_class
-            && let Some(parent) = first
-        {
+        if let Some(parent) = parent {
             relative_to.insert(record.id, parent);
         }
     }

@@ -9,12 +9,14 @@
 //! over the same bytes.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
 
 use ifc_lite_core::{AttributeValue, EntityDecoder, EntityIndex, EntityScanner, SchemaVersion};
-use ifc_lite_geometry::GeometryRouter;
+use ifc_lite_geometry::{GeometryRouter, RouterConfig};
 
 use super::EntityId;
 use super::entity::{Attribute, Entity};
+use super::parallel::map_chunks;
 
 /// One instance found by the scan: its id, raw keyword and byte span (`#` to `;` inclusive).
 #[derive(Clone, Copy, Debug)]
@@ -152,22 +154,39 @@ pub(crate) fn mesh_products(
 ) -> Vec<ProductGeometry> {
     let mut index = EntityIndex::default();
     index.extend(spans.map(|(id, start, end)| (id, (start, end))));
-    let mut decoder = EntityDecoder::with_index(bytes, index);
-    // The decoder would resolve the length unit itself; seed ours so both agree by construction.
-    let plane_angle = decoder.plane_angle_to_radians();
-    decoder.seed_unit_scales(unit_scale, plane_angle);
-    let router = GeometryRouter::with_scale(unit_scale);
-    products
-        .iter()
-        .map(|&id| {
-            catch_unwind(AssertUnwindSafe(|| mesh_one(&router, &mut decoder, id))).unwrap_or_else(
-                |_| ProductGeometry {
-                    mesh_error: Some("the mesher panicked on this product".into()),
-                    ..ProductGeometry::default()
-                },
-            )
-        })
-        .collect()
+    let index = Arc::new(index);
+    // Byte-identical items (repeated beams, mapped families) are meshed once, across threads.
+    let dedup = GeometryRouter::new_dedup_cache();
+    let mapped = GeometryRouter::new_mapped_item_cache();
+    let init = || {
+        let mut decoder = EntityDecoder::with_arc_index(bytes, Arc::clone(&index));
+        // The decoder would resolve the length unit itself; seed ours so both agree by construction.
+        let plane_angle = decoder.plane_angle_to_radians();
+        decoder.seed_unit_scales(unit_scale, plane_angle);
+        let mut router = GeometryRouter::from_config(RouterConfig {
+            unit_scale,
+            // Footprints do not need tiny boolean cuts (bolt holes, notches); skipping them is
+            // the difference between seconds and tens of seconds on Tekla steel models.
+            skip_small_cuts: true,
+            ..RouterConfig::default()
+        });
+        router.enable_content_dedup_shared(Arc::clone(&dedup));
+        router.enable_shared_mapped_item_cache(Arc::clone(&mapped));
+        (decoder, router)
+    };
+    map_chunks(products.len(), 16, init, |(decoder, router), range| {
+        products[range]
+            .iter()
+            .map(|&id| {
+                catch_unwind(AssertUnwindSafe(|| mesh_one(router, decoder, id))).unwrap_or_else(
+                    |_| ProductGeometry {
+                        mesh_error: Some("the mesher panicked on this product".into()),
+                        ..ProductGeometry::default()
+                    },
+                )
+            })
+            .collect()
+    })
 }
 
 fn mesh_one(router: &GeometryRouter, decoder: &mut EntityDecoder, id: u32) -> ProductGeometry {
