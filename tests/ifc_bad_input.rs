@@ -7,32 +7,8 @@ use assert_cmd::Command;
 use geo::BoundingRect;
 use sitefleet::ifc::{EntityId, IfcError, Model, WarningKind};
 
-/// A 2 × 1 × 3 m box (millimetres) on an IfcBuildingElementProxy, placed at the origin.
-const VALID: &str = "ISO-10303-21;
-HEADER;
-FILE_DESCRIPTION(('ViewDefinition [test]'),'2;1');
-FILE_NAME('box.ifc','2026-01-01T00:00:00',(''),(''),'','','');
-FILE_SCHEMA(('IFC4'));
-ENDSEC;
-DATA;
-#1=IFCPROJECT('0YvctVUKr0kugbFTf53O9L',$,'project',$,$,$,$,(#30),#2);
-#2=IFCUNITASSIGNMENT((#3));
-#3=IFCSIUNIT(*,.LENGTHUNIT.,.MILLI.,.METRE.);
-#10=IFCCARTESIANPOINT((0.,0.,0.));
-#11=IFCAXIS2PLACEMENT3D(#10,$,$);
-#12=IFCLOCALPLACEMENT($,#11);
-#13=IFCBUILDINGELEMENTPROXY('1YvctVUKr0kugbFTf53O9L',$,'box',$,$,#12,#20,$,$);
-#20=IFCPRODUCTDEFINITIONSHAPE($,$,(#21));
-#21=IFCSHAPEREPRESENTATION(#30,'Body','SweptSolid',(#22));
-#22=IFCEXTRUDEDAREASOLID(#23,#11,#25,3000.);
-#23=IFCRECTANGLEPROFILEDEF(.AREA.,$,#24,2000.,1000.);
-#24=IFCAXIS2PLACEMENT2D(#26,$);
-#25=IFCDIRECTION((0.,0.,1.));
-#26=IFCCARTESIANPOINT((0.,0.));
-#30=IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-05,#11,$);
-ENDSEC;
-END-ISO-10303-21;
-";
+mod ifc_support;
+use ifc_support::VALID;
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     let path = dir.join(name);
