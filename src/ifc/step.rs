@@ -11,7 +11,9 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 
-use ifc_lite_core::{AttributeValue, EntityDecoder, EntityIndex, EntityScanner, SchemaVersion};
+use ifc_lite_core::{
+    AttributeValue, EntityDecoder, EntityIndex, EntityScanner, RtcVerdict, SchemaVersion,
+};
 use ifc_lite_geometry::{GeometryRouter, RouterConfig};
 
 use super::EntityId;
@@ -158,18 +160,32 @@ pub(crate) fn mesh_products(
     // Byte-identical items (repeated beams, mapped families) are meshed once, across threads.
     let dedup = GeometryRouter::new_dedup_cache();
     let mapped = GeometryRouter::new_mapped_item_cache();
-    let init = || {
+    let new_decoder = || {
         let mut decoder = EntityDecoder::with_arc_index(bytes, Arc::clone(&index));
         // The decoder would resolve the length unit itself; seed ours so both agree by construction.
         let plane_angle = decoder.plane_angle_to_radians();
         decoder.seed_unit_scales(unit_scale, plane_angle);
-        let mut router = GeometryRouter::from_config(RouterConfig {
-            unit_scale,
-            // Footprints do not need tiny boolean cuts (bolt holes, notches); skipping them is
-            // the difference between seconds and tens of seconds on Tekla steel models.
-            skip_small_cuts: true,
-            ..RouterConfig::default()
-        });
+        decoder
+    };
+    let config = |rtc_offset| RouterConfig {
+        unit_scale,
+        rtc_offset,
+        // Footprints do not need tiny boolean cuts (bolt holes, notches); skipping them is the
+        // difference between seconds and tens of seconds on Tekla steel models.
+        skip_small_cuts: true,
+        ..RouterConfig::default()
+    };
+    // Mesh positions are f32: at georeferenced coordinates (4.5e6 m) that is 0.5 m steps, so
+    // meshes are built relative to an anchor near the model and shifted back in f64.
+    let rtc = match GeometryRouter::from_config(config((0.0, 0.0, 0.0)))
+        .detect_rtc_offset_for_file(bytes, &mut new_decoder())
+    {
+        Some(RtcVerdict::Large { anchor }) => anchor,
+        _ => (0.0, 0.0, 0.0),
+    };
+    let init = || {
+        let decoder = new_decoder();
+        let mut router = GeometryRouter::from_config(config(rtc));
         router.enable_content_dedup_shared(Arc::clone(&dedup));
         router.enable_shared_mapped_item_cache(Arc::clone(&mapped));
         (decoder, router)
@@ -178,18 +194,22 @@ pub(crate) fn mesh_products(
         products[range]
             .iter()
             .map(|&id| {
-                catch_unwind(AssertUnwindSafe(|| mesh_one(router, decoder, id))).unwrap_or_else(
-                    |_| ProductGeometry {
+                catch_unwind(AssertUnwindSafe(|| mesh_one(router, decoder, id, rtc)))
+                    .unwrap_or_else(|_| ProductGeometry {
                         mesh_error: Some("the mesher panicked on this product".into()),
                         ..ProductGeometry::default()
-                    },
-                )
+                    })
             })
             .collect()
     })
 }
 
-fn mesh_one(router: &GeometryRouter, decoder: &mut EntityDecoder, id: u32) -> ProductGeometry {
+fn mesh_one(
+    router: &GeometryRouter,
+    decoder: &mut EntityDecoder,
+    id: u32,
+    rtc: (f64, f64, f64),
+) -> ProductGeometry {
     let mut out = ProductGeometry::default();
     let entity = match decoder.decode_by_id(id) {
         Ok(entity) => entity,
@@ -207,7 +227,11 @@ fn mesh_one(router: &GeometryRouter, decoder: &mut EntityDecoder, id: u32) -> Pr
         Ok(parts) => {
             for mesh in parts {
                 let base = out.vertices.len() as u32;
-                let [ox, oy, oz] = mesh.origin;
+                let [ox, oy, oz] = [
+                    mesh.origin[0] + rtc.0,
+                    mesh.origin[1] + rtc.1,
+                    mesh.origin[2] + rtc.2,
+                ];
                 out.vertices.extend(mesh.positions.chunks_exact(3).map(|p| {
                     [
                         ox + f64::from(p[0]),
