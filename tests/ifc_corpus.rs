@@ -299,3 +299,26 @@ fn bentley_terrain_triangles_and_georef() {
         "IfcMapConversion expected"
     );
 }
+
+/// SampleHouse.ifc line 33951: #59990 = IfcClassificationReference(…, 'E2020200', 'Furniture &
+/// Accessories', #1450) in #1450 = IfcClassification(…, 'Uniformat'), associated with the couch
+/// #60014 by #60020 (line 33965).
+#[test]
+fn sample_house_couch_carries_its_uniformat_classification() {
+    let Some(model) = open("SampleHouse.ifc") else {
+        return;
+    };
+    let couch = model
+        .product(sitefleet::ifc::EntityId(60014))
+        .expect("couch #60014");
+    let expected = sitefleet::ifc::Classification {
+        system: Some("Uniformat".into()),
+        code: "E2020200".into(),
+        name: Some("Furniture & Accessories".into()),
+    };
+    assert_eq!(couch.classifications, vec![expected]);
+    assert_eq!(
+        model.relations().type_of(couch.id),
+        Some(sitefleet::ifc::EntityId(59964))
+    );
+}

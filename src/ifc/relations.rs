@@ -256,14 +256,21 @@ fn value(attr: &Attribute, scale: f64) -> Option<PropertyValue> {
     }
 }
 
-/// The classification references of `object`, walking up nested references to the system name.
+/// The classification references of `object` (or of its type object when it has none),
+/// walking up nested references to the system name.
 pub(crate) fn classifications(
     b: &mut Builder<'_>,
     relations: &Relations,
     object: EntityId,
 ) -> Vec<Classification> {
+    let mut references = relations.classifications_of(object);
+    if references.is_empty()
+        && let Some(type_id) = relations.type_of(object)
+    {
+        references = relations.classifications_of(type_id);
+    }
     let mut out = Vec::new();
-    for &reference in relations.classifications_of(object) {
+    for &reference in references {
         let Some(entity) = b.decode_optional(reference) else {
             continue;
         };
