@@ -8,7 +8,10 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod inspect;
+mod mapf;
+mod validate;
 
 /// `sitefleet`: plans construction-site machine fleets from IFC models.
 #[derive(Debug, Parser)]
@@ -24,6 +27,12 @@ pub struct Cli {
 pub enum Command {
     /// Print what an IFC file holds: schema, units, georeferencing, classes, spatial tree, warnings.
     Inspect(inspect::Args),
+    /// Plan a MovingAI benchmark instance with CBS and report sum of costs, bound and statistics.
+    Mapf(mapf::Args),
+    /// Check a paths file against a MovingAI instance: moves, obstacles, conflicts, sum of costs.
+    Validate(validate::Args),
+    /// Run a benchmark (`bench mapf`: the 60 MovingAI instances) and print a table.
+    Bench(bench::Args),
 }
 
 /// Why a command failed, and so which exit code it ends with.
@@ -57,6 +66,9 @@ impl Failure {
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
+        Command::Mapf(args) => mapf::run(&args),
+        Command::Validate(args) => validate::run(&args),
+        Command::Bench(args) => bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

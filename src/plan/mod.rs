@@ -1,1 +1,90 @@
-//! The planning core: Conflict-Based Search on weighted grids.
+//! The planning core: optimal and bounded-suboptimal Conflict-Based Search on weighted grids.
+//!
+//! A [`Grid`] gives each free cell an integer step cost; [`Agent`]s have a start, a goal and a
+//! priority `P ≥ 1`. Each time step an agent moves to a 4-neighbour or waits; entering or staying
+//! in cell `n` costs `P × cost(n)`, and costs stop at the agent's final arrival at its goal, where
+//! it then stays for good. Two agents may not share a cell at one time nor swap cells in one step,
+//! and agents sitting at their goals count. [`solve`] minimises the sum of costs (optimal mode) or
+//! keeps it within `w ×` a proven lower bound ([`Options::suboptimality`]).
+//!
+//! Where things live: `grid.rs` ([`Grid`], [`Cell`]), `instance.rs` ([`Instance`] and the
+//! distance tables), `constraints.rs`, `low_level.rs` (space-time A* and its focal variant),
+//! `cbs/` (the high level and one file per technique), [`validate`] (the independent checker),
+//! [`movingai`] (benchmark files), `options.rs` ([`Options`], [`Halt`]), `solution.rs` ([`Plan`],
+//! [`Stats`]).
+//!
+//! Invariants: the layer does no I/O except [`movingai`]; deterministic (no RNG, no hash-order
+//! dependence); every plan [`solve`] returns passes [`validate`].
+//!
+//! ```
+//! use sitefleet::plan::{self, Agent, Cell, Grid, Instance, Options};
+//! let grid = Grid::from_ascii("....\n.#..\n....")?;
+//! let agents = vec![
+//!     Agent::new("a", Cell::new(0, 0), Cell::new(3, 2)),
+//!     Agent::new("b", Cell::new(3, 0), Cell::new(0, 2)),
+//! ];
+//! let instance = Instance::new(grid, agents)?;
+//! let plan = plan::solve(&instance, &Options::default())?;
+//! assert!(plan.is_optimal && plan.soc == 10);
+//! assert_eq!(plan::validate(&instance, &plan.paths)?.soc, plan.soc);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod cbs;
+mod constraints;
+mod error;
+mod grid;
+mod hash;
+mod instance;
+mod low_level;
+pub mod movingai;
+mod options;
+mod solution;
+mod validate;
+
+use std::time::Instant;
+
+pub use constraints::Constraint;
+pub use error::PlanError;
+pub use grid::{Cell, CellId, Grid};
+pub use instance::{Agent, Instance};
+pub use options::{Halt, HighLevelHeuristic, Options};
+pub use solution::{ConflictTally, Plan, Stats};
+pub use validate::{Cost, ValidationError, validate};
+
+/// Plans conflict-free paths for every agent of `instance`.
+///
+/// # Errors
+/// [`PlanError::Infeasible`] when no conflict-free plan exists (proved by exhausting the search),
+/// [`PlanError::Halted`] with the best lower bound when `options.halt` fires first.
+pub fn solve(instance: &Instance, options: &Options) -> Result<Plan, PlanError> {
+    let started = Instant::now();
+    let agents: Vec<usize> = (0..instance.n_agents()).collect();
+    let base = vec![Vec::new(); agents.len()];
+    let mut search = cbs::Cbs::new(instance, options, agents, base);
+    let outcome = search.run().map_err(|e| match e {
+        PlanError::Halted { lower_bound, .. } => PlanError::Halted {
+            lower_bound,
+            runtime_s: started.elapsed().as_secs_f64(),
+        },
+        other => other,
+    })?;
+    let grid = instance.grid();
+    let paths: Vec<Vec<Cell>> = outcome
+        .paths
+        .iter()
+        .map(|p| p.cells.iter().map(|&c| grid.cell(c)).collect())
+        .collect();
+    let costs: Vec<u64> = outcome.paths.iter().map(|p| p.cost).collect();
+    let soc = costs.iter().sum();
+    let makespan = paths.iter().map(|p| p.len() - 1).max().unwrap_or(0);
+    Ok(Plan {
+        paths,
+        costs,
+        soc,
+        makespan,
+        lower_bound: outcome.lower_bound,
+        is_optimal: options.suboptimality.is_none() || outcome.lower_bound == soc,
+        stats: search.stats,
+    })
+}

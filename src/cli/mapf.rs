@@ -1,0 +1,149 @@
+//! `sitefleet mapf`: plans a MovingAI benchmark instance and reports the result.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+
+use super::Failure;
+use crate::plan::{self, Halt, Options, PlanError, movingai};
+
+/// Arguments of `sitefleet mapf`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The MovingAI `.map` file.
+    #[arg(long)]
+    pub map: PathBuf,
+    /// The MovingAI `.scen` file.
+    #[arg(long)]
+    pub scen: PathBuf,
+    /// Plan for the first K agents of the scenario.
+    #[arg(long, value_name = "K")]
+    pub agents: usize,
+    /// Bounded-suboptimal search: sum of costs ≤ W × lower bound (W > 1); optimal when absent.
+    #[arg(long, value_name = "W")]
+    pub suboptimality: Option<f64>,
+    /// Give up after this many seconds (exit code 1).
+    #[arg(long, value_name = "SEC", default_value_t = 60.0)]
+    pub time_limit: f64,
+    /// Write the paths here, one line per agent in scenario order: `x,y x,y …`.
+    #[arg(long, value_name = "FILE")]
+    pub paths: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `sitefleet mapf`.
+pub fn run(args: &Args) -> Result<(), Failure> {
+    let instance =
+        movingai::read_instance(&args.map, &args.scen, args.agents).map_err(Failure::bad_input)?;
+    let options = options(args.suboptimality, args.time_limit)?;
+    let started = Instant::now();
+    match plan::solve(&instance, &options) {
+        Ok(plan) => {
+            let runtime_s = started.elapsed().as_secs_f64();
+            if let Some(path) = &args.paths {
+                write_paths(path, &plan.paths).map_err(Failure::internal)?;
+            }
+            if args.json {
+                let report = serde_json::json!({
+                    "solved": true,
+                    "soc": plan.soc,
+                    "lower_bound": plan.lower_bound,
+                    "is_optimal": plan.is_optimal,
+                    "makespan": plan.makespan,
+                    "agents": instance.n_agents(),
+                    "runtime_s": runtime_s,
+                    "stats": plan.stats,
+                });
+                println!("{report}");
+            } else {
+                println!(
+                    "solved {} agents: soc {} (lower bound {}, {}), makespan {}, {:.3} s, {} CT nodes expanded",
+                    instance.n_agents(),
+                    plan.soc,
+                    plan.lower_bound,
+                    if plan.is_optimal {
+                        "optimal"
+                    } else {
+                        "bounded"
+                    },
+                    plan.makespan,
+                    runtime_s,
+                    plan.stats.nodes_expanded
+                );
+            }
+            Ok(())
+        }
+        Err(PlanError::Halted {
+            lower_bound,
+            runtime_s,
+        }) => {
+            if args.json {
+                let report = serde_json::json!({
+                    "solved": false,
+                    "soc": null,
+                    "lower_bound": lower_bound,
+                    "agents": instance.n_agents(),
+                    "runtime_s": runtime_s,
+                });
+                println!("{report}");
+            }
+            Err(Failure {
+                code: 1,
+                error: anyhow::anyhow!(
+                    "no plan within {} s (lower bound {lower_bound})",
+                    args.time_limit
+                ),
+            })
+        }
+        Err(e @ PlanError::Infeasible) => Err(Failure::bad_input(e)),
+        Err(e) => Err(Failure::internal(e)),
+    }
+}
+
+/// Planner options from the command line's suboptimality and time limit.
+pub(super) fn options(suboptimality: Option<f64>, time_limit: f64) -> Result<Options, Failure> {
+    if !(time_limit.is_finite() && time_limit > 0.0) {
+        return Err(Failure::bad_input(anyhow::anyhow!(
+            "--time-limit must be a positive number of seconds, found {time_limit}"
+        )));
+    }
+    let mut options =
+        Options::default().with_halt(Halt::after(Duration::from_secs_f64(time_limit)));
+    if let Some(w) = suboptimality {
+        if !(w.is_finite() && w >= 1.0) {
+            return Err(Failure::bad_input(anyhow::anyhow!(
+                "--suboptimality must be at least 1, found {w}"
+            )));
+        }
+        options = options.with_suboptimality(w);
+    }
+    Ok(options)
+}
+
+/// Writes one line per agent, `x,y x,y …`, atomically (a temporary file renamed into place).
+fn write_paths(path: &Path, paths: &[Vec<plan::Cell>]) -> anyhow::Result<()> {
+    let mut text = String::new();
+    for cells in paths {
+        let line: Vec<String> = cells.iter().map(|c| format!("{},{}", c.x, c.y)).collect();
+        text.push_str(&line.join(" "));
+        text.push('\n');
+    }
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .context("the --paths file needs a file name")?;
+    let tmp = dir.join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+}

@@ -1,0 +1,189 @@
+//! Multi-valued decision diagrams: where an agent can be, at each time, on its cost-optimal paths.
+//!
+//! With weighted cells an optimal path may take longer than the shortest one, so the MDD is built
+//! over `(cell, t)` states: a forward sweep computes the cheapest cost `g` of each state reachable
+//! under the constraints with `g + h ≤ c*` (`t ≤ c* / P`, as every step costs at least `P`), a
+//! backward sweep keeps the states from which an optimal final arrival is reachable at exactly the
+//! remaining cost. A state is on some optimal path iff both hold (a path through a state at more
+//! than its cheapest `g` would not be optimal).
+//!
+//! The MDD answers the cardinality questions of conflict prioritisation: does *every* optimal path
+//! put the agent in `cell` at `t`, or on the move `from → to` at `t`?
+
+use crate::plan::constraints::ConstraintTable;
+use crate::plan::hash::FxMap;
+use crate::plan::{CellId, Instance};
+
+/// States an MDD may hold before it gives up (keeps memory and time bounded when a late goal
+/// constraint lets an agent wait anywhere).
+const STATE_LIMIT: usize = 200_000;
+
+/// The cells at each time step that some optimal path of one agent uses.
+#[derive(Debug)]
+pub(crate) struct Mdd {
+    /// `levels[t]`: the cells at time `t`, before or at the path's final arrival, sorted.
+    levels: Vec<Vec<CellId>>,
+    /// The earliest final arrival among optimal paths (after it the goal is occupied by some).
+    first_arrival: u32,
+    goal: CellId,
+    /// False when the MDD was too large to build.
+    complete: bool,
+}
+
+impl Mdd {
+    /// Builds the MDD of `agent` under `table`, whose optimal cost is `cost`.
+    pub(crate) fn build(
+        instance: &Instance,
+        agent: usize,
+        table: &ConstraintTable,
+        cost: u64,
+    ) -> Mdd {
+        let grid = instance.grid();
+        let priority = instance.priority(agent);
+        let goal = instance.goal(agent);
+        let horizon = (cost / priority) as usize;
+        let start = instance.start(agent);
+        // Each remaining step costs at least P × min cost, and the final arrival cannot come
+        // before the goal's last vertex constraint.
+        let step = priority * u64::from(grid.min_cost());
+        let bound = |to: CellId, t: u32| {
+            instance
+                .h(agent, to)
+                .map(|h| h.max(u64::from(table.earliest_finish().saturating_sub(t)) * step))
+        };
+        let mut forward: Vec<FxMap<CellId, u64>> = vec![FxMap::default(); horizon + 1];
+        forward[0].insert(start, 0);
+        let mut n_states = 1;
+        for t in 0..horizon {
+            if n_states > STATE_LIMIT {
+                return Mdd::unknown(goal);
+            }
+            let (done, rest) = forward.split_at_mut(t + 1);
+            let (layer, next) = (&done[t], &mut rest[0]);
+            let mut cells: Vec<(CellId, u64)> = layer.iter().map(|(&c, &g)| (c, g)).collect();
+            cells.sort_unstable();
+            for (cell, g) in cells {
+                let nt = t as u32 + 1;
+                if table.finish_by().is_some_and(|f| nt > f) {
+                    continue;
+                }
+                for &to in grid.neighbours(cell).iter().chain(std::iter::once(&cell)) {
+                    if !table.vertex_ok(to, nt) || !table.edge_ok(cell, to, nt) {
+                        continue;
+                    }
+                    let ng = g + priority * grid.free_cost(to);
+                    if bound(to, nt).is_none_or(|h| ng + h > cost) {
+                        continue;
+                    }
+                    let entry = next.entry(to).or_insert_with(|| {
+                        n_states += 1;
+                        u64::MAX
+                    });
+                    *entry = (*entry).min(ng);
+                }
+            }
+        }
+        // Backward: a state is kept if it ends an optimal path or steps into a kept state at
+        // exactly the kept state's cheapest cost.
+        let mut levels: Vec<Vec<CellId>> = vec![Vec::new(); horizon + 1];
+        let mut first_arrival = u32::MAX;
+        for t in (0..=horizon).rev() {
+            let mut kept = Vec::new();
+            for (&cell, &g) in &forward[t] {
+                let ends = cell == goal && g == cost && table.can_finish(t as u32);
+                let continues = t < horizon
+                    && grid
+                        .neighbours(cell)
+                        .iter()
+                        .chain(std::iter::once(&cell))
+                        .any(|&to| {
+                            table.edge_ok(cell, to, t as u32 + 1)
+                                && levels[t + 1].binary_search(&to).is_ok()
+                                && forward[t + 1].get(&to)
+                                    == Some(&(g + priority * grid.free_cost(to)))
+                        });
+                if ends {
+                    first_arrival = t as u32;
+                }
+                if ends || continues {
+                    kept.push(cell);
+                }
+            }
+            kept.sort_unstable();
+            levels[t] = kept;
+        }
+        while levels.last().is_some_and(Vec::is_empty) {
+            levels.pop();
+        }
+        Mdd {
+            levels,
+            first_arrival,
+            goal,
+            complete: true,
+        }
+    }
+
+    /// An MDD too large to build: it claims no cardinality, which is always safe (conflicts
+    /// look non-cardinal, CG sees fewer edges).
+    fn unknown(goal: CellId) -> Mdd {
+        Mdd {
+            levels: Vec::new(),
+            first_arrival: 0,
+            goal,
+            complete: false,
+        }
+    }
+
+    /// The one cell every optimal path occupies at `t`, if there is one.
+    pub(crate) fn singleton(&self, t: u32) -> Option<CellId> {
+        if !self.complete {
+            return None;
+        }
+        let Some(level) = self.levels.get(t as usize) else {
+            return Some(self.goal);
+        };
+        match level.as_slice() {
+            [cell] if t <= self.first_arrival || *cell == self.goal => Some(*cell),
+            _ => None,
+        }
+    }
+
+    /// True when every optimal path makes its final arrival at or before `t`.
+    pub(crate) fn all_arrive_by(&self, t: u32) -> bool {
+        self.complete && self.levels.len() as u32 <= t + 1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Agent, Cell, Grid};
+
+    #[test]
+    fn a_corridor_is_a_chain_and_an_open_room_is_not() {
+        let grid = Grid::from_ascii("...\n.#.\n...").unwrap();
+        let agent = Agent::new("a", Cell::new(0, 0), Cell::new(2, 2));
+        let instance = Instance::new(grid.clone(), vec![agent]).unwrap();
+        let table = ConstraintTable::new(instance.goal(0), []);
+        let mdd = Mdd::build(&instance, 0, &table, 4);
+        let id = |x, y| grid.id(Cell::new(x, y)).unwrap();
+        assert_eq!(mdd.singleton(0), Some(id(0, 0)));
+        assert_eq!(mdd.singleton(1), None, "two ways round the wall");
+        assert_eq!(mdd.singleton(4), Some(id(2, 2)));
+        assert_eq!(mdd.singleton(9), Some(id(2, 2)));
+        assert!(mdd.all_arrive_by(4) && !mdd.all_arrive_by(3));
+    }
+
+    #[test]
+    fn weighted_cells_make_the_cheap_detour_the_only_optimal_path() {
+        let grid = Grid::from_ascii("...\n.9.\n...").unwrap();
+        let agent = Agent::new("a", Cell::new(0, 1), Cell::new(2, 1));
+        let instance = Instance::new(grid.clone(), vec![agent]).unwrap();
+        let table = ConstraintTable::new(instance.goal(0), []);
+        let cost = instance.single_agent_cost(0);
+        assert_eq!(cost, 4);
+        let mdd = Mdd::build(&instance, 0, &table, cost);
+        assert_eq!(mdd.singleton(2), None, "over the top or under the bottom");
+        assert_eq!(mdd.singleton(4), Some(grid.id(Cell::new(2, 1)).unwrap()));
+    }
+}

@@ -1,0 +1,632 @@
+//! Conflict-Based Search: the high level of [`crate::plan`].
+//!
+//! Best-first search of the constraint tree (CT). Expanding a node picks one conflict
+//! (`conflict.rs`), splits it into two constraint sets and replans the constrained agent in each
+//! child with [`crate::plan::low_level`]. Each improvement has a switch in [`Options`]:
+//! conflict prioritisation by cardinality (`mdd.rs`), bypass (in [`Cbs::expand`]), the CG and WDG
+//! heuristics (`heuristic.rs`, the WDG's edge weights by 2-agent sub-searches of this same
+//! search), target reasoning (`conflict.rs`) and, with `suboptimality`, focal search at both
+//! levels (ECBS).
+//!
+//! CT nodes live in an arena and store only what they change: the constraints they add and the
+//! paths they replan; a node's full state is rebuilt by walking to the root. MDDs are cached per
+//! agent and constraint set, named by the CT node that last constrained the agent.
+//!
+//! Invariants: deterministic (ties broken by `f`, then fewer conflicts, then node id; no RNG);
+//! in optimal mode every node's paths are cost-optimal under its constraints, so MDDs and
+//! cardinality are exact, and `f = cost + h` never overestimates the optimal sum of costs below it.
+
+mod conflict;
+mod heuristic;
+mod mdd;
+
+use std::collections::BTreeSet;
+use std::rc::Rc;
+use std::time::Instant;
+
+use conflict::{Class, Conflict, Kind};
+use mdd::Mdd;
+
+use super::constraints::{Constraint, ConstraintTable};
+use super::hash::FxMap;
+use super::low_level::{self, Cat, Path, Query};
+use super::solution::ConflictTally;
+use super::{HighLevelHeuristic, Instance, Options, PlanError, Stats};
+
+type NodeId = u32;
+const NO_PARENT: NodeId = NodeId::MAX;
+/// CT nodes a WDG 2-agent sub-search may expand before its lower bound is taken instead.
+const WDG_NODE_LIMIT: u64 = 64;
+
+struct Node {
+    parent: NodeId,
+    /// Constraints this node adds, per local agent.
+    added: Vec<(usize, Constraint)>,
+    /// Paths this node replans (later entries win: bypass appends), with each agent's lower bound.
+    paths: Vec<(usize, Rc<Path>, u64)>,
+    cost: u64,
+    /// Σ of the agents' lower bounds (equal to `cost` in optimal mode).
+    lb: u64,
+    h: u64,
+    h_done: bool,
+    conflicts: Vec<Conflict>,
+}
+
+impl Node {
+    fn f(&self) -> u64 {
+        self.lb + self.h
+    }
+}
+
+/// A node's full state, rebuilt from the arena.
+struct State {
+    paths: Vec<Rc<Path>>,
+    lbs: Vec<u64>,
+    constraints: Vec<Vec<Constraint>>,
+    /// Per agent, the CT node that last constrained it (names its constraint set).
+    versions: Vec<NodeId>,
+}
+
+/// A finished search: one path per local agent.
+pub(crate) struct Outcome {
+    pub(crate) paths: Vec<Rc<Path>>,
+    pub(crate) lower_bound: u64,
+}
+
+/// One CBS search over a subset of the instance's agents (all of them, or a WDG pair).
+pub(crate) struct Cbs<'a> {
+    instance: &'a Instance,
+    options: &'a Options,
+    /// Local agent index → instance agent index.
+    agents: Vec<usize>,
+    base: Vec<Vec<Constraint>>,
+    nodes: Vec<Node>,
+    open: BTreeSet<(u64, usize, NodeId)>,
+    /// Focal mode: the open nodes with cost ≤ w × the least lower bound, by conflicts then cost.
+    focal: BTreeSet<(usize, u64, NodeId)>,
+    focal_lb: u64,
+    mdds: FxMap<(usize, NodeId), Rc<Mdd>>,
+    pair_weights: FxMap<(usize, NodeId, usize, NodeId), Option<u64>>,
+    pub(crate) stats: Stats,
+}
+
+impl<'a> Cbs<'a> {
+    /// A search over `agents` (instance indices), each also bound by its `base` constraints.
+    pub(crate) fn new(
+        instance: &'a Instance,
+        options: &'a Options,
+        agents: Vec<usize>,
+        base: Vec<Vec<Constraint>>,
+    ) -> Cbs<'a> {
+        let stats = Stats {
+            initial_conflicts: tally(instance.n_agents()),
+            resolved_conflicts: tally(instance.n_agents()),
+            ..Stats::default()
+        };
+        Cbs {
+            instance,
+            options,
+            agents,
+            base,
+            nodes: Vec::new(),
+            open: BTreeSet::new(),
+            focal: BTreeSet::new(),
+            focal_lb: 0,
+            mdds: FxMap::default(),
+            pair_weights: FxMap::default(),
+            stats,
+        }
+    }
+
+    fn goal(&self, local: usize) -> super::CellId {
+        self.instance.goal(self.agents[local])
+    }
+
+    fn optimal(&self) -> bool {
+        self.options.suboptimality.is_none()
+    }
+
+    /// Runs the search to a conflict-free plan.
+    ///
+    /// # Errors
+    /// [`PlanError::Infeasible`] when the constraints leave no plan, [`PlanError::Halted`] with
+    /// the best lower bound when `options.halt` fires first.
+    pub(crate) fn run(&mut self) -> Result<Outcome, PlanError> {
+        let started = Instant::now();
+        let root = self.root()?;
+        self.stats.root_s = started.elapsed().as_secs_f64();
+        for c in &root.conflicts {
+            let (agents, instance) = (&self.agents, self.instance);
+            record(&mut self.stats.initial_conflicts, c, agents, instance);
+        }
+        self.nodes.push(root);
+        self.stats.nodes_generated = 1;
+        self.push(0);
+        let result = self.search();
+        self.stats.total_s = started.elapsed().as_secs_f64();
+        result
+    }
+
+    fn search(&mut self) -> Result<Outcome, PlanError> {
+        loop {
+            if self.options.halt.reached(self.stats.nodes_expanded) {
+                return Err(PlanError::Halted {
+                    lower_bound: self.lower_bound(),
+                    runtime_s: 0.0,
+                });
+            }
+            let Some(id) = self.pop() else {
+                return Err(PlanError::Infeasible);
+            };
+            if self.nodes[id as usize].conflicts.is_empty() {
+                let node = &self.nodes[id as usize];
+                let lower_bound = if self.optimal() {
+                    node.cost
+                } else {
+                    self.open
+                        .first()
+                        .map_or(node.f(), |&(f, _, _)| f.min(node.f()))
+                };
+                let state = self.state(id);
+                return Ok(Outcome {
+                    paths: state.paths,
+                    lower_bound,
+                });
+            }
+            let mut state = self.state(id);
+            let classes = self.classify(id, &state);
+            if self.optimal()
+                && self.options.heuristic != HighLevelHeuristic::Zero
+                && !self.nodes[id as usize].h_done
+            {
+                let started = Instant::now();
+                let h = self.heuristic(id, &state, &classes);
+                self.stats.heuristic_s += started.elapsed().as_secs_f64();
+                let node = &mut self.nodes[id as usize];
+                node.h_done = true;
+                let Some(h) = h else { continue };
+                node.h = node.h.max(h);
+                let key = (node.f(), node.conflicts.len(), id);
+                if self.open.first().is_some_and(|&first| first < key) {
+                    self.open.insert(key);
+                    continue;
+                }
+            }
+            self.expand(id, &mut state, &classes);
+        }
+    }
+
+    fn lower_bound(&self) -> u64 {
+        self.open.first().map_or(0, |&(f, _, _)| f)
+    }
+
+    fn push(&mut self, id: NodeId) {
+        let node = &self.nodes[id as usize];
+        self.open.insert((node.f(), node.conflicts.len(), id));
+        if let Some(w) = self.options.suboptimality
+            && node.cost as f64 <= w * self.focal_lb as f64
+        {
+            self.focal.insert((node.conflicts.len(), node.cost, id));
+        }
+    }
+
+    fn pop(&mut self) -> Option<NodeId> {
+        let Some(w) = self.options.suboptimality else {
+            return self.open.pop_first().map(|(_, _, id)| id);
+        };
+        // Keep the focal list equal to the open nodes with cost ≤ w × the least f.
+        let &(min_f, _, _) = self.open.first()?;
+        if min_f > self.focal_lb {
+            let (old, new) = (w * self.focal_lb as f64, w * min_f as f64);
+            for &(f, n, id) in &self.open {
+                if f as f64 > new {
+                    break;
+                }
+                let cost = self.nodes[id as usize].cost;
+                if cost as f64 > old && cost as f64 <= new {
+                    self.focal.insert((n, cost, id));
+                }
+            }
+            self.focal_lb = min_f;
+        }
+        match self.focal.pop_first() {
+            Some((n, _, id)) => {
+                self.open.remove(&(self.nodes[id as usize].f(), n, id));
+                Some(id)
+            }
+            // Every open node meets its bound; this only guards against rounding.
+            None => self.open.pop_first().map(|(_, _, id)| id),
+        }
+    }
+
+    fn state(&self, id: NodeId) -> State {
+        let n = self.agents.len();
+        let mut paths: Vec<Option<Rc<Path>>> = vec![None; n];
+        let mut lbs = vec![0; n];
+        let mut constraints = self.base.clone();
+        let mut versions = vec![NO_PARENT; n];
+        let mut at = id;
+        while at != NO_PARENT {
+            let node = &self.nodes[at as usize];
+            for (agent, path, lb) in node.paths.iter().rev() {
+                if paths[*agent].is_none() {
+                    paths[*agent] = Some(Rc::clone(path));
+                    lbs[*agent] = *lb;
+                }
+            }
+            for &(agent, constraint) in &node.added {
+                constraints[agent].push(constraint);
+                if versions[agent] == NO_PARENT {
+                    versions[agent] = at;
+                }
+            }
+            at = node.parent;
+        }
+        State {
+            // The root plans every agent, so each has a path on the way up.
+            paths: paths
+                .into_iter()
+                .map(|p| {
+                    p.unwrap_or_else(|| {
+                        Rc::new(Path {
+                            cells: Vec::new(),
+                            cost: 0,
+                        })
+                    })
+                })
+                .collect(),
+            lbs,
+            constraints,
+            versions,
+        }
+    }
+
+    /// Plans one agent under `constraints`, against the CAT; returns the path and its lower bound.
+    fn plan(
+        &mut self,
+        local: usize,
+        constraints: &[Constraint],
+        cat: &Cat,
+        own: Option<&Path>,
+    ) -> Option<(Path, u64)> {
+        let agent = self.agents[local];
+        let table = ConstraintTable::new(self.instance.goal(agent), constraints.iter().copied());
+        let query = Query {
+            instance: self.instance,
+            agent,
+            table: &table,
+            cat,
+            cat_agent: local,
+            own,
+        };
+        self.stats.low_level_calls += 1;
+        let expansions = &mut self.stats.low_level_expansions;
+        match self.options.suboptimality {
+            None => low_level::find_path(&query, expansions).map(|p| {
+                let cost = p.cost;
+                (p, cost)
+            }),
+            Some(w) => low_level::find_path_focal(&query, w, expansions),
+        }
+    }
+
+    fn root(&mut self) -> Result<Node, PlanError> {
+        let mut planned: Vec<Path> = Vec::with_capacity(self.agents.len());
+        let mut lbs = Vec::with_capacity(self.agents.len());
+        for local in 0..self.agents.len() {
+            let cat = if self.options.conflict_avoidance {
+                Cat::new(&planned)
+            } else {
+                Cat::default()
+            };
+            let base = self.base[local].clone();
+            let (path, lb) = self
+                .plan(local, &base, &cat, None)
+                .ok_or(PlanError::Infeasible)?;
+            planned.push(path);
+            lbs.push(lb);
+        }
+        let mut conflicts = Vec::new();
+        for a in 0..planned.len() {
+            for b in a + 1..planned.len() {
+                conflict::find(
+                    a,
+                    &planned[a],
+                    self.goal(a),
+                    b,
+                    &planned[b],
+                    self.goal(b),
+                    &mut conflicts,
+                );
+            }
+        }
+        let cost = planned.iter().map(|p| p.cost).sum();
+        let lb = lbs.iter().sum();
+        Ok(Node {
+            parent: NO_PARENT,
+            added: Vec::new(),
+            paths: planned
+                .into_iter()
+                .zip(lbs)
+                .enumerate()
+                .map(|(a, (p, lb))| (a, Rc::new(p), lb))
+                .collect(),
+            cost,
+            lb,
+            h: 0,
+            h_done: false,
+            conflicts,
+        })
+    }
+
+    fn mdd(&mut self, local: usize, state: &State) -> Rc<Mdd> {
+        let key = (local, state.versions[local]);
+        if let Some(mdd) = self.mdds.get(&key) {
+            return Rc::clone(mdd);
+        }
+        let agent = self.agents[local];
+        let table = ConstraintTable::new(
+            self.instance.goal(agent),
+            state.constraints[local].iter().copied(),
+        );
+        let mdd = Rc::new(Mdd::build(
+            self.instance,
+            agent,
+            &table,
+            state.paths[local].cost,
+        ));
+        self.stats.mdds_built += 1;
+        self.mdds.insert(key, Rc::clone(&mdd));
+        mdd
+    }
+
+    /// The cardinality of each of the node's conflicts (all non-cardinal when not prioritising).
+    fn classify(&mut self, id: NodeId, state: &State) -> Vec<Class> {
+        let n = self.nodes[id as usize].conflicts.len();
+        let wanted = self.optimal()
+            && (self.options.prioritize_conflicts
+                || self.options.heuristic == HighLevelHeuristic::Cg);
+        if !wanted {
+            return vec![Class::Non; n];
+        }
+        let started = Instant::now();
+        let mut classes = Vec::with_capacity(n);
+        for i in 0..n {
+            let c = self.nodes[id as usize].conflicts[i];
+            let (mdd_a, mdd_b) = (self.mdd(c.a, state), self.mdd(c.b, state));
+            classes.push(c.classify(&mdd_a, &mdd_b, self.goal(c.a)));
+        }
+        self.stats.classify_s += started.elapsed().as_secs_f64();
+        classes
+    }
+
+    /// The node's heuristic; `None` when some pair of agents cannot be solved (a dead node).
+    fn heuristic(&mut self, id: NodeId, state: &State, classes: &[Class]) -> Option<u64> {
+        let conflicts = self.nodes[id as usize].conflicts.clone();
+        let mut pairs: Vec<(usize, usize, bool)> = conflicts
+            .iter()
+            .zip(classes)
+            .map(|(c, &class)| (c.a.min(c.b), c.a.max(c.b), class == Class::Cardinal))
+            .collect();
+        pairs.sort_unstable();
+        let mut edges = Vec::new();
+        for group in pairs.chunk_by(|x, y| (x.0, x.1) == (y.0, y.1)) {
+            let (a, b) = (group[0].0, group[0].1);
+            let cardinal = group.iter().any(|p| p.2);
+            let weight = match self.options.heuristic {
+                HighLevelHeuristic::Cg => u64::from(cardinal),
+                _ => self.pair_weight(a, b, state)?,
+            };
+            if weight > 0 {
+                edges.push((a, b, weight));
+            }
+        }
+        Some(heuristic::min_weighted_cover(&edges))
+    }
+
+    /// The extra cost agents `a` and `b` must pay to avoid each other, by a 2-agent CBS.
+    fn pair_weight(&mut self, a: usize, b: usize, state: &State) -> Option<u64> {
+        let key = (a, state.versions[a], b, state.versions[b]);
+        if let Some(&w) = self.pair_weights.get(&key) {
+            return w;
+        }
+        self.stats.wdg_subproblems += 1;
+        let options = Options {
+            suboptimality: None,
+            halt: super::Halt {
+                deadline: self.options.halt.deadline,
+                max_expansions: Some(WDG_NODE_LIMIT),
+            },
+            heuristic: HighLevelHeuristic::Zero,
+            ..self.options.clone()
+        };
+        let agents = vec![self.agents[a], self.agents[b]];
+        let base = vec![state.constraints[a].clone(), state.constraints[b].clone()];
+        let mut sub = Cbs::new(self.instance, &options, agents, base);
+        let separate = state.paths[a].cost + state.paths[b].cost;
+        let weight = match sub.run() {
+            Ok(outcome) => Some(
+                outcome
+                    .paths
+                    .iter()
+                    .map(|p| p.cost)
+                    .sum::<u64>()
+                    .saturating_sub(separate),
+            ),
+            Err(PlanError::Halted { lower_bound, .. }) => {
+                Some(lower_bound.saturating_sub(separate))
+            }
+            Err(_) => None,
+        };
+        self.stats.low_level_expansions += sub.stats.low_level_expansions;
+        self.stats.low_level_calls += sub.stats.low_level_calls;
+        self.pair_weights.insert(key, weight);
+        weight
+    }
+
+    fn choose(&self, id: NodeId, classes: &[Class]) -> (Conflict, Class) {
+        let conflicts = &self.nodes[id as usize].conflicts;
+        let rank = |c: &Conflict| match c.kind {
+            Kind::Target { .. } => 0,
+            Kind::Vertex { .. } | Kind::Edge { .. } => 1,
+        };
+        let best = (0..conflicts.len())
+            .min_by_key(|&i| {
+                let c = &conflicts[i];
+                (classes[i], rank(c), c.time(), c.a.min(c.b), c.a.max(c.b))
+            })
+            .unwrap_or(0);
+        (conflicts[best], classes[best])
+    }
+
+    fn expand(&mut self, id: NodeId, state: &mut State, classes: &[Class]) {
+        self.stats.nodes_expanded += 1;
+        let (chosen, class) = self.choose(id, classes);
+        self.stats.split_by_cardinality[class as usize] += 1;
+        let (agents, instance) = (&self.agents, self.instance);
+        record(
+            &mut self.stats.resolved_conflicts,
+            &chosen,
+            agents,
+            instance,
+        );
+        let cat = if self.options.conflict_avoidance {
+            Cat::new(state.paths.iter().map(|p| &**p))
+        } else {
+            Cat::default()
+        };
+        let parent_cost = self.nodes[id as usize].cost;
+        let parent_f = self.nodes[id as usize].f();
+        let parent_conflicts = self.nodes[id as usize].conflicts.len();
+        let mut children = Vec::with_capacity(2);
+        for added in chosen.split(self.goal(chosen.a), self.options.target_reasoning) {
+            let Some(child) = self.child(id, state, &cat, added) else {
+                continue;
+            };
+            let bypass_ok = match self.options.suboptimality {
+                None => child.cost == parent_cost,
+                Some(w) => child.cost as f64 <= w * self.focal_lb as f64,
+            };
+            if self.options.bypass
+                && bypass_ok
+                && child.conflicts.len() < parent_conflicts
+                && child.paths.len() == 1
+            {
+                // Bypass: the child's path also meets the parent's constraints; adopt it and
+                // look at the parent again instead of splitting.
+                let (agent, path, _) = child.paths[0].clone();
+                let old = &state.paths[agent];
+                let node = &mut self.nodes[id as usize];
+                node.cost = node.cost - old.cost + path.cost;
+                node.paths.push((agent, path, state.lbs[agent]));
+                node.conflicts = child.conflicts;
+                self.stats.bypasses += 1;
+                self.push(id);
+                return;
+            }
+            children.push(child);
+        }
+        for mut child in children {
+            // Path-max: a child's subtree lies inside its parent's, so the parent's f bounds it.
+            child.h = parent_f.saturating_sub(child.lb);
+            let child_id = self.nodes.len() as NodeId;
+            self.nodes.push(child);
+            self.stats.nodes_generated += 1;
+            self.push(child_id);
+        }
+        // The node's conflicts are copied into its children; keep the memory small.
+        self.nodes[id as usize].conflicts = Vec::new();
+    }
+
+    /// The child of `id` that adds `added`; `None` when a replanned agent has no path.
+    fn child(
+        &mut self,
+        id: NodeId,
+        state: &State,
+        cat: &Cat,
+        added: Vec<(usize, Constraint)>,
+    ) -> Option<Node> {
+        let mut replanned: Vec<(usize, Rc<Path>, u64)> = Vec::new();
+        for &(agent, constraint) in &added {
+            if matches!(constraint, Constraint::FinishBy { .. }) {
+                continue;
+            }
+            let mut constraints = state.constraints[agent].clone();
+            constraints.extend(added.iter().filter(|(a, _)| *a == agent).map(|(_, c)| *c));
+            let started = Instant::now();
+            let found = self.plan(agent, &constraints, cat, Some(&state.paths[agent]));
+            self.stats.low_level_s += started.elapsed().as_secs_f64();
+            let (path, lb) = found?;
+            replanned.push((agent, Rc::new(path), lb));
+        }
+        let parent = &self.nodes[id as usize];
+        let mut cost = parent.cost;
+        let mut lb = parent.lb;
+        let mut conflicts: Vec<Conflict> = parent
+            .conflicts
+            .iter()
+            .filter(|c| replanned.iter().all(|(a, _, _)| !c.involves(*a)))
+            .copied()
+            .collect();
+        for (agent, path, agent_lb) in &replanned {
+            cost = cost - state.paths[*agent].cost + path.cost;
+            lb = lb - state.lbs[*agent] + agent_lb;
+            for other in 0..self.agents.len() {
+                if other == *agent {
+                    continue;
+                }
+                let other_path = replanned
+                    .iter()
+                    .find(|(a, _, _)| *a == other)
+                    .map_or(&state.paths[other], |(_, p, _)| p);
+                conflict::find(
+                    *agent,
+                    path,
+                    self.goal(*agent),
+                    other,
+                    other_path,
+                    self.goal(other),
+                    &mut conflicts,
+                );
+            }
+        }
+        Some(Node {
+            parent: id,
+            added,
+            paths: replanned,
+            cost,
+            lb,
+            h: 0,
+            h_done: false,
+            conflicts,
+        })
+    }
+}
+
+fn tally(n_agents: usize) -> ConflictTally {
+    ConflictTally {
+        by_agent: vec![0; n_agents],
+        ..ConflictTally::default()
+    }
+}
+
+fn record(tally: &mut ConflictTally, c: &Conflict, agents: &[usize], instance: &Instance) {
+    let grid = instance.grid();
+    let cell = match c.kind {
+        Kind::Vertex { cell, .. } => {
+            tally.vertex += 1;
+            cell
+        }
+        Kind::Edge { to, .. } => {
+            tally.edge += 1;
+            to
+        }
+        Kind::Target { .. } => {
+            tally.target += 1;
+            instance.goal(agents[c.a])
+        }
+    };
+    *tally.by_cell.entry(grid.cell(cell)).or_default() += 1;
+    tally.by_agent[agents[c.a]] += 1;
+    tally.by_agent[agents[c.b]] += 1;
+}

@@ -1,0 +1,307 @@
+//! The low level: space-time A* for one agent under its constraints.
+//!
+//! States are `(cell, t)`. The heuristic is the agent's exact distance table (admissible and
+//! consistent), so the first goal state popped that may end the path is cost-optimal. Ties on `f`
+//! are broken by fewer conflicts with the other agents' current paths (the [`Cat`]), then by
+//! larger `g`, then by insertion order: deterministic. After the latest constrained time step the
+//! search stops telling time steps apart (a state `(cell, t > latest)` is keyed as
+//! `(cell, latest + 1)`), which keeps the state space finite, so the search always terminates and
+//! `None` means the constraints cannot be met.
+//!
+//! [`find_path_focal`] is the bounded-suboptimal variant (ECBS's low level): among the states
+//! with `f ≤ w · f_min` it expands the one with the fewest conflicts first, and returns a path of
+//! cost ≤ w × the agent's optimal cost together with the lower bound `f_min`.
+
+use std::cmp::Reverse;
+use std::collections::{BTreeSet, BinaryHeap};
+
+use super::constraints::ConstraintTable;
+use super::hash::FxMap;
+use super::{CellId, Instance};
+
+/// One agent's path: `cells[t]` for `t = 0 ..= arrival`, and its cost.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct Path {
+    pub(crate) cells: Vec<CellId>,
+    pub(crate) cost: u64,
+}
+
+impl Path {
+    /// The final arrival time.
+    pub(crate) fn arrival(&self) -> u32 {
+        (self.cells.len() - 1) as u32
+    }
+
+    /// Where the agent is at `t`; after its arrival it sits at its goal.
+    pub(crate) fn at(&self, t: u32) -> CellId {
+        self.cells
+            .get(t as usize)
+            .copied()
+            .unwrap_or(self.cells[self.cells.len() - 1])
+    }
+}
+
+/// The conflict-avoidance table: where the other agents are, for tie-breaking.
+#[derive(Default)]
+pub(crate) struct Cat {
+    vertex: FxMap<(CellId, u32), u16>,
+    moves: FxMap<(CellId, CellId, u32), u16>,
+    /// Goal cell → (arrival time, agent) of the agent sitting there for good.
+    sitting: FxMap<CellId, (u32, usize)>,
+}
+
+impl Cat {
+    /// Records every path; [`Cat::conflicts`] later discounts the planning agent's own path.
+    pub(crate) fn new<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Cat {
+        let mut cat = Cat::default();
+        for (agent, path) in paths.into_iter().enumerate() {
+            for (t, &cell) in path.cells.iter().enumerate() {
+                *cat.vertex.entry((cell, t as u32)).or_default() += 1;
+                if t > 0 && path.cells[t - 1] != cell {
+                    *cat.moves
+                        .entry((path.cells[t - 1], cell, t as u32))
+                        .or_default() += 1;
+                }
+            }
+            cat.sitting
+                .insert(path.cells[path.cells.len() - 1], (path.arrival(), agent));
+        }
+        cat
+    }
+
+    /// Conflicts of the move `from → to` arriving at `t` with every path but `own` (agent `agent`).
+    fn conflicts(&self, agent: usize, own: Option<&Path>, from: CellId, to: CellId, t: u32) -> u32 {
+        if self.vertex.is_empty() {
+            return 0;
+        }
+        let own_at = |time: u32| own.map(|p| p.cells.get(time as usize).copied());
+        let mut count = 0;
+        let here = u32::from(self.vertex.get(&(to, t)).copied().unwrap_or(0));
+        count += here - u32::from(own_at(t) == Some(Some(to)));
+        if let Some(&(since, other)) = self.sitting.get(&to)
+            && other != agent
+            && t > since
+        {
+            count += 1;
+        }
+        if from != to {
+            let swap = u32::from(self.moves.get(&(to, from, t)).copied().unwrap_or(0));
+            let own_swap = own_at(t - 1) == Some(Some(to)) && own_at(t) == Some(Some(from));
+            count += swap - u32::from(own_swap);
+        }
+        count
+    }
+}
+
+/// What the planner knows about the agent it replans.
+pub(crate) struct Query<'a> {
+    pub(crate) instance: &'a Instance,
+    pub(crate) agent: usize,
+    pub(crate) table: &'a ConstraintTable,
+    pub(crate) cat: &'a Cat,
+    /// The agent's index in the CAT and its current path there, discounted from the counts.
+    pub(crate) cat_agent: usize,
+    pub(crate) own: Option<&'a Path>,
+}
+
+struct Node {
+    cell: CellId,
+    t: u32,
+    g: u64,
+    conflicts: u32,
+    parent: u32,
+}
+
+const ROOT: u32 = u32::MAX;
+
+impl Query<'_> {
+    fn key(&self, cell: CellId, t: u32) -> (CellId, u32) {
+        (cell, t.min(self.table.latest() + 1))
+    }
+
+    /// The heuristic at `(cell, t)`: the distance table, raised when the goal is constrained
+    /// later than that (each remaining step costs at least `P × min cost`). Consistent, as the
+    /// maximum of two consistent heuristics; it spares the search the vast plateau of states
+    /// below a late goal constraint.
+    pub(crate) fn h(&self, cell: CellId, t: u32) -> Option<u64> {
+        let h = self.instance.h(self.agent, cell)?;
+        let wait = u64::from(self.table.earliest_finish().saturating_sub(t));
+        Some(h.max(
+            wait * self.instance.priority(self.agent) * u64::from(self.instance.grid().min_cost()),
+        ))
+    }
+
+    fn is_final(&self, cell: CellId, t: u32) -> bool {
+        cell == self.instance.goal(self.agent) && self.table.can_finish(t)
+    }
+
+    /// Calls `visit(cell, t, g, conflicts)` for each allowed successor of `node`.
+    fn successors(&self, node: &Node, mut visit: impl FnMut(CellId, u32, u64, u32)) {
+        let t = node.t + 1;
+        if self.table.finish_by().is_some_and(|f| t > f) {
+            return;
+        }
+        let grid = self.instance.grid();
+        let priority = self.instance.priority(self.agent);
+        let mut step = |to: CellId| {
+            if !self.table.vertex_ok(to, t) || !self.table.edge_ok(node.cell, to, t) {
+                return;
+            }
+            let g = node.g + priority * grid.free_cost(to);
+            let conflicts = node.conflicts
+                + self
+                    .cat
+                    .conflicts(self.cat_agent, self.own, node.cell, to, t);
+            visit(to, t, g, conflicts);
+        };
+        for &to in grid.neighbours(node.cell) {
+            step(to);
+        }
+        step(node.cell);
+    }
+
+    fn path(&self, nodes: &[Node], mut idx: u32) -> Path {
+        let cost = nodes[idx as usize].g;
+        let mut cells = Vec::with_capacity(nodes[idx as usize].t as usize + 1);
+        while idx != ROOT {
+            cells.push(nodes[idx as usize].cell);
+            idx = nodes[idx as usize].parent;
+        }
+        cells.reverse();
+        Path { cells, cost }
+    }
+
+    fn root(&self) -> Option<Node> {
+        let start = self.instance.start(self.agent);
+        self.table.vertex_ok(start, 0).then_some(Node {
+            cell: start,
+            t: 0,
+            g: 0,
+            conflicts: 0,
+            parent: ROOT,
+        })
+    }
+}
+
+/// The cost-optimal path under `query`'s constraints with the fewest CAT conflicts among them;
+/// `None` when the constraints cannot be met. `expansions` counts expanded states.
+pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path> {
+    let mut nodes = vec![query.root()?];
+    let mut best: FxMap<(CellId, u32), u32> = FxMap::default();
+    let mut open = BinaryHeap::new();
+    let h0 = query.h(nodes[0].cell, 0)?;
+    best.insert(query.key(nodes[0].cell, 0), 0);
+    open.push(Reverse((h0, 0u32, Reverse(0u64), 0u32)));
+    while let Some(Reverse((_, _, _, idx))) = open.pop() {
+        let node = &nodes[idx as usize];
+        if best.get(&query.key(node.cell, node.t)) != Some(&idx) {
+            continue;
+        }
+        if query.is_final(node.cell, node.t) {
+            return Some(query.path(&nodes, idx));
+        }
+        *expansions += 1;
+        let mut children = Vec::new();
+        query.successors(node, |cell, t, g, conflicts| {
+            children.push((cell, t, g, conflicts))
+        });
+        for (cell, t, g, conflicts) in children {
+            let Some(h) = query.h(cell, t) else { continue };
+            let key = query.key(cell, t);
+            if let Some(&old) = best.get(&key) {
+                let old = &nodes[old as usize];
+                if (old.g, old.conflicts) <= (g, conflicts) {
+                    continue;
+                }
+            }
+            let child = nodes.len() as u32;
+            nodes.push(Node {
+                cell,
+                t,
+                g,
+                conflicts,
+                parent: idx,
+            });
+            best.insert(key, child);
+            open.push(Reverse((g + h, conflicts, Reverse(g), child)));
+        }
+    }
+    None
+}
+
+/// A path of cost ≤ `w` × the optimal cost under `query`'s constraints, found by focal search
+/// (fewest CAT conflicts first), and the proven lower bound on that optimal cost; `None` when the
+/// constraints cannot be met.
+pub(crate) fn find_path_focal(
+    query: &Query<'_>,
+    w: f64,
+    expansions: &mut u64,
+) -> Option<(Path, u64)> {
+    let mut nodes = vec![query.root()?];
+    let mut f_of = vec![query.h(nodes[0].cell, 0)?];
+    let mut best: FxMap<(CellId, u32), u32> = FxMap::default();
+    best.insert(query.key(nodes[0].cell, 0), 0);
+    // Open by (f, conflicts, id); focal by (conflicts, f, id) over the states with f ≤ w·f_min.
+    let mut open: BTreeSet<(u64, u32, u32)> = BTreeSet::from([(f_of[0], 0, 0)]);
+    let mut focal: BTreeSet<(u32, u64, u32)> = BTreeSet::from([(0, f_of[0], 0)]);
+    let bound_of = |f_min: u64| (f_min as f64 * w).floor() as u64;
+    let mut f_min = f_of[0];
+    while let Some(&(conflicts, f, idx)) = focal.first() {
+        focal.remove(&(conflicts, f, idx));
+        open.remove(&(f, conflicts, idx));
+        let node = &nodes[idx as usize];
+        if query.is_final(node.cell, node.t) {
+            // Every cheaper path passes through an open state, so the cheapest open `f` bounds it.
+            let lower = open.first().map_or(f, |&(min, _, _)| min.min(f));
+            return Some((query.path(&nodes, idx), lower));
+        }
+        *expansions += 1;
+        let mut children = Vec::new();
+        query.successors(node, |cell, t, g, conflicts| {
+            children.push((cell, t, g, conflicts))
+        });
+        let bound = bound_of(f_min);
+        for (cell, t, g, conflicts) in children {
+            let Some(h) = query.h(cell, t) else { continue };
+            let key = query.key(cell, t);
+            if let Some(&old_idx) = best.get(&key) {
+                let old = &nodes[old_idx as usize];
+                if (old.g, old.conflicts) <= (g, conflicts) {
+                    continue;
+                }
+                let old_f = f_of[old_idx as usize];
+                open.remove(&(old_f, old.conflicts, old_idx));
+                focal.remove(&(old.conflicts, old_f, old_idx));
+            }
+            let child = nodes.len() as u32;
+            nodes.push(Node {
+                cell,
+                t,
+                g,
+                conflicts,
+                parent: idx,
+            });
+            f_of.push(g + h);
+            best.insert(key, child);
+            open.insert((g + h, conflicts, child));
+            if g + h <= bound {
+                focal.insert((conflicts, g + h, child));
+            }
+        }
+        // When the cheapest open state gets dearer, the focal bound grows: admit the states
+        // that now fall under it.
+        if let Some(&(new_min, _, _)) = open.first()
+            && new_min > f_min
+        {
+            let (old_bound, new_bound) = (bound_of(f_min), bound_of(new_min));
+            for &(f, conflicts, idx) in open.range((old_bound + 1, 0, 0)..) {
+                if f > new_bound {
+                    break;
+                }
+                focal.insert((conflicts, f, idx));
+            }
+            f_min = new_min;
+        }
+    }
+    None
+}

@@ -1,0 +1,106 @@
+//! [`Options`]: how [`crate::plan::solve`] searches, one switch per technique, and [`Halt`].
+
+use std::time::{Duration, Instant};
+
+/// The admissible high-level heuristic of CBS.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum HighLevelHeuristic {
+    /// No heuristic: best-first on the sum of costs (plain CBS).
+    Zero,
+    /// CG: a minimum vertex cover of the graph of cardinal conflicts (Felner et al. 2018).
+    Cg,
+    /// WDG: a minimum edge-weighted vertex cover of the graph of conflicting pairs, weighted by
+    /// the exact extra cost of each pair, found by a small 2-agent CBS (Li et al. 2019).
+    Wdg,
+}
+
+/// When a search gives up: a deadline, a budget of expanded CT nodes, or both.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Halt {
+    /// Stop at this instant.
+    pub deadline: Option<Instant>,
+    /// Stop after this many expanded CT nodes.
+    pub max_expansions: Option<u64>,
+}
+
+impl Halt {
+    /// Never halts.
+    pub fn never() -> Halt {
+        Halt::default()
+    }
+
+    /// Halts `limit` after now.
+    pub fn after(limit: Duration) -> Halt {
+        Halt {
+            deadline: Instant::now().checked_add(limit),
+            max_expansions: None,
+        }
+    }
+
+    /// True when the search must stop after `expanded` CT nodes.
+    pub(crate) fn reached(&self, expanded: u64) -> bool {
+        self.max_expansions.is_some_and(|m| expanded >= m)
+            || self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+}
+
+/// How [`crate::plan::solve`] searches. `Options::default()`: optimal, every improvement on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options {
+    /// `None`: optimal. `Some(w)` with `w ≥ 1`: focal search at both levels (ECBS), sum of costs
+    /// ≤ w × the reported lower bound.
+    pub suboptimality: Option<f64>,
+    /// When to give up.
+    pub halt: Halt,
+    /// The high-level heuristic (optimal mode only; the focal mode orders by conflicts).
+    pub heuristic: HighLevelHeuristic,
+    /// Split cardinal conflicts first, then semi-cardinal ones, found with MDDs (Boyarski 2015).
+    pub prioritize_conflicts: bool,
+    /// Adopt a child's path when it costs no more and has fewer conflicts (Boyarski 2015).
+    pub bypass: bool,
+    /// Split conflicts with an agent at its goal by its arrival time (Li et al. 2019).
+    pub target_reasoning: bool,
+    /// Break low-level ties by fewer conflicts with the other agents' paths.
+    pub conflict_avoidance: bool,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            suboptimality: None,
+            halt: Halt::never(),
+            heuristic: HighLevelHeuristic::Wdg,
+            prioritize_conflicts: true,
+            bypass: true,
+            target_reasoning: true,
+            conflict_avoidance: true,
+        }
+    }
+}
+
+impl Options {
+    /// Plain CBS (Sharon et al. 2015), every improvement off: the baseline benchmark row.
+    pub fn plain() -> Options {
+        Options {
+            suboptimality: None,
+            halt: Halt::never(),
+            heuristic: HighLevelHeuristic::Zero,
+            prioritize_conflicts: false,
+            bypass: false,
+            target_reasoning: false,
+            conflict_avoidance: false,
+        }
+    }
+
+    /// The same options with suboptimality `w` (`w ≤ 1` means optimal).
+    pub fn with_suboptimality(mut self, w: f64) -> Options {
+        self.suboptimality = (w > 1.0).then_some(w);
+        self
+    }
+
+    /// The same options halting as `halt` says.
+    pub fn with_halt(mut self, halt: Halt) -> Options {
+        self.halt = halt;
+        self
+    }
+}
