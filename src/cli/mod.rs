@@ -10,6 +10,8 @@ use clap::{Parser, Subcommand};
 
 mod bench;
 mod inspect;
+mod mapf;
+mod validate;
 
 /// `sitefleet`: plans construction-site machine fleets from IFC models.
 #[derive(Debug, Parser)]
@@ -25,7 +27,11 @@ pub struct Cli {
 pub enum Command {
     /// Print what an IFC file holds: schema, units, georeferencing, classes, spatial tree, warnings.
     Inspect(inspect::Args),
-    /// Measure throughput: `bench import FILES…` times parse + index + footprints per file.
+    /// Plan a MovingAI benchmark instance with CBS and report sum of costs, bound and statistics.
+    Mapf(mapf::Args),
+    /// Check a paths file against a MovingAI instance: moves, obstacles, conflicts, sum of costs.
+    Validate(validate::Args),
+    /// Benchmarks: `bench import FILES…` (IFC throughput), `bench mapf` (the MovingAI set).
     Bench(bench::Args),
 }
 
@@ -60,6 +66,8 @@ impl Failure {
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
+        Command::Mapf(args) => mapf::run(&args),
+        Command::Validate(args) => validate::run(&args),
         Command::Bench(args) => bench::run(&args),
     };
     match result {

@@ -11,41 +11,30 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 
-use super::Failure;
+use crate::cli::Failure;
 use crate::ifc::Model;
 
-/// Arguments of `sitefleet bench`.
+/// Arguments of `sitefleet bench import`.
 #[derive(Debug, clap::Args)]
-pub struct Args {
-    /// What to benchmark.
-    #[command(subcommand)]
-    pub what: What,
+pub struct ImportArgs {
+    /// Files or directories.
+    #[arg(required = true)]
+    pub paths: Vec<PathBuf>,
+    /// Runs per file; the fastest counts.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
+    /// A Python with IfcOpenShell, to time `tests/python/ios_bboxes.py` on the same files.
+    #[arg(long)]
+    pub python: Option<PathBuf>,
 }
 
-/// The benchmarks.
-#[derive(Debug, clap::Subcommand)]
-pub enum What {
-    /// Parse + index + footprints of IFC files (directories are searched for `*.ifc`).
-    Import {
-        /// Files or directories.
-        #[arg(required = true)]
-        paths: Vec<PathBuf>,
-        /// Runs per file; the fastest counts.
-        #[arg(long, default_value_t = 3)]
-        repeat: u32,
-        /// A Python with IfcOpenShell, to time `tests/python/ios_bboxes.py` on the same files.
-        #[arg(long)]
-        python: Option<PathBuf>,
-    },
-}
-
-/// Runs `sitefleet bench`.
-pub fn run(args: &Args) -> Result<(), Failure> {
-    let What::Import {
+/// Runs `sitefleet bench import`.
+pub fn run(args: &ImportArgs) -> Result<(), Failure> {
+    let ImportArgs {
         paths,
         repeat,
         python,
-    } = &args.what;
+    } = args;
     let files = collect(paths).map_err(Failure::bad_input)?;
     let mut table = String::from(
         "| file | MB | products | sitefleet s | MB/s | IfcOpenShell s | speed-up |\n|---|---:|---:|---:|---:|---:|---:|\n",

@@ -1,0 +1,32 @@
+//! `sitefleet bench`: benchmarks, one file each. `bench import` measures the IFC importer's
+//! throughput beside IfcOpenShell; `bench mapf` runs the MovingAI benchmark through the planner.
+
+use super::Failure;
+
+mod import;
+mod mapf;
+
+/// Arguments of `sitefleet bench`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Which benchmark.
+    #[command(subcommand)]
+    pub which: Which,
+}
+
+/// The benchmarks.
+#[derive(Debug, clap::Subcommand)]
+pub enum Which {
+    /// Parse + index + footprints of IFC files (directories are searched for `*.ifc`).
+    Import(import::ImportArgs),
+    /// The MovingAI MAPF benchmark: 6 maps × 2 scenarios × 5 agent counts.
+    Mapf(mapf::MapfArgs),
+}
+
+/// Runs `sitefleet bench`.
+pub fn run(args: &Args) -> Result<(), Failure> {
+    match &args.which {
+        Which::Import(args) => import::run(args),
+        Which::Mapf(args) => mapf::run(args),
+    }
+}
