@@ -10,10 +10,12 @@
 //! 4. [`advise`] measures which layout changes and which machines matter, by re-planning.
 //! 5. [`export`] writes BCF issues, the IFC with a 4D schedule appended, timetables and a report.
 //!
-//! A module uses only modules above it in this list; [`cli`] sits on top of all of them.
+//! A module uses only modules above it in this list; [`cli`] sits on top of all of them, and
+//! [`atomic`] (atomic file writes) serves every layer that writes files.
 #![deny(missing_docs)]
 
 pub mod advise;
+pub mod atomic;
 pub mod cli;
 pub mod export;
 pub mod ifc;

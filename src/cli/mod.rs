@@ -9,8 +9,10 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod import;
 mod inspect;
 mod mapf;
+mod run;
 mod validate;
 
 /// `sitefleet`: plans construction-site machine fleets from IFC models.
@@ -31,6 +33,10 @@ pub enum Command {
     Mapf(mapf::Args),
     /// Check a paths file against a MovingAI instance: moves, obstacles, conflicts, sum of costs.
     Validate(validate::Args),
+    /// Map the products through the rules and rasterise the site grid into DIR.
+    Import(import::Args),
+    /// Import, plan and export in one go (with no model: a shipped sample).
+    Run(run::Args),
     /// Benchmarks: `bench import FILES…` (IFC throughput), `bench mapf` (the MovingAI set).
     Bench(bench::Args),
 }
@@ -68,6 +74,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Inspect(args) => inspect::run(&args),
         Command::Mapf(args) => mapf::run(&args),
         Command::Validate(args) => validate::run(&args),
+        Command::Import(args) => import::run(&args),
+        Command::Run(args) => run::run(&args),
         Command::Bench(args) => bench::run(&args),
     };
     match result {

@@ -1,75 +1,28 @@
-//! Atomic file writes.
+//! Atomic file writes for the exports, with the export layer's error.
 
-use std::fs::{self, File};
-use std::io::Write;
 use std::path::Path;
 
 use super::ExportError;
 
-/// Writes `bytes` to `path` atomically: into a temporary file beside it, synced, then renamed over
-/// `path`. On any failure the temporary file is removed and `path` is left as it was.
+/// Writes `bytes` to `path` atomically (see [`crate::atomic::write_atomic`]).
 ///
 /// # Errors
 /// [`ExportError::Io`] naming `path` when the directory is missing or unwritable, the disk is full,
-/// or the rename fails.
+/// or the rename fails; nothing is left behind then.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
-    let io_error = |source| ExportError::Io {
+    crate::atomic::write_atomic(path, bytes).map_err(|source| ExportError::Io {
         path: path.to_path_buf(),
         source,
-    };
-    let dir = match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir,
-        _ => Path::new("."),
-    };
-    let file_name = path.file_name().ok_or_else(|| {
-        io_error(std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            "the path names no file",
-        ))
-    })?;
-    let mut temp_name = std::ffi::OsString::from(".");
-    temp_name.push(file_name);
-    temp_name.push(format!(".{}.tmp", std::process::id()));
-    let temp = dir.join(temp_name);
-
-    let result = (|| {
-        let mut file = File::create(&temp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        fs::rename(&temp, path)
-    })();
-    if let Err(source) = result {
-        // Best effort: the temporary file may not even exist if creating it failed.
-        let _ = fs::remove_file(&temp);
-        return Err(io_error(source));
-    }
-    Ok(())
+    })
 }
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-
     #[test]
-    fn writes_and_replaces_without_leaving_temporary_files() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("out.txt");
-        write_atomic(&path, b"first").unwrap();
-        write_atomic(&path, b"second").unwrap();
-        assert_eq!(fs::read(&path).unwrap(), b"second");
-        let names: Vec<_> = fs::read_dir(dir.path())
-            .unwrap()
-            .map(|e| e.unwrap().file_name())
-            .collect();
-        assert_eq!(names, vec![std::ffi::OsString::from("out.txt")]);
-    }
-
-    #[test]
-    fn a_missing_directory_is_an_error_naming_the_file() {
+    fn errors_name_the_file() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("no/such/dir/out.bcfzip");
-        let err = write_atomic(&path, b"x").unwrap_err();
+        let err = super::write_atomic(&path, b"x").unwrap_err();
         assert!(err.to_string().contains("out.bcfzip"), "{err}");
-        assert!(!dir.path().join("no").exists());
     }
 }

@@ -223,7 +223,7 @@ fn json(
 }
 
 /// `start + seconds` as local ISO 8601 with tenths of a second when they are not zero.
-fn local_time(start: PrimitiveDateTime, seconds: f64) -> String {
+pub fn local_time(start: PrimitiveDateTime, seconds: f64) -> String {
     let tenths = (seconds * 10.0).round() as i64;
     let t = start + time::Duration::milliseconds(tenths * 100);
     let base = format!(

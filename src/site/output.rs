@@ -5,7 +5,6 @@
 //! first (highest y), as MovingAI readers expect. Every file is written atomically (a temp
 //! file in the same directory, then a rename).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
@@ -175,31 +174,15 @@ pub fn mapping_csv(grid: &SiteGrid) -> String {
     s
 }
 
-/// Writes `bytes` to `path` atomically: a temp file beside it, then a rename.
+/// Writes `bytes` to `path` atomically (see [`crate::atomic::write_atomic`]).
+///
+/// # Errors
+/// [`SiteError::Write`] naming `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SiteError> {
-    let err = |source| SiteError::Write {
+    crate::atomic::write_atomic(path, bytes).map_err(|source| SiteError::Write {
         path: path.to_path_buf(),
         source,
-    };
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(err)
+    })
 }
 
 /// Writes `grid.json`, `grid.map`, `mapping.csv` and `grid.png` into `dir` (created if

@@ -92,7 +92,7 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
                     k,
                 )
                 .map_err(Failure::bad_input)?;
-                let mut options = super::mapf::options(args.suboptimality, args.time_limit)?;
+                let mut options = crate::cli::mapf::options(args.suboptimality, args.time_limit)?;
                 options = Options {
                     suboptimality: options.suboptimality,
                     halt: options.halt,

@@ -30,19 +30,8 @@ use std::path::Path;
 use time::PrimitiveDateTime;
 
 use super::{ExportError, write_atomic};
-use crate::ifc::EntityId;
 use crate::ifc::write::{DataWriter, GlobalId, Value, WriteError, append_to_data_section};
-
-/// Which IFC schema family the original model uses (its FILE_SCHEMA).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SchemaFamily {
-    /// IFC2X3: property sets only.
-    Ifc2x3,
-    /// IFC4 (ADD1, ADD2, TC1).
-    Ifc4,
-    /// IFC4X3 and its pre-release names.
-    Ifc4x3,
-}
+use crate::ifc::{EntityId, Schema};
 
 /// What the write-back needs to know about the original model.
 #[derive(Clone, Debug)]
@@ -50,7 +39,7 @@ pub struct TargetModel<'a> {
     /// The original file's bytes, copied unchanged into the output.
     pub bytes: &'a [u8],
     /// The schema family of FILE_SCHEMA.
-    pub schema: SchemaFamily,
+    pub schema: Schema,
     /// The highest `#id` in the original; new entities start above it.
     pub max_id: u32,
     /// Metres per model length unit (0.001 for a millimetre model, 0.3048 for feet).
@@ -161,7 +150,7 @@ pub fn write_back(
     writer
         .logistics_psets(schedule)
         .map_err(|e| invalid(e.to_string()))?;
-    if model.schema != SchemaFamily::Ifc2x3 {
+    if model.schema != Schema::Ifc2x3 {
         writer
             .work_schedule(schedule)
             .map_err(|e| invalid(e.to_string()))?;
@@ -283,7 +272,7 @@ impl<'a> Writer<'a> {
                 label(&ifc_date_time(schedule.project_start, 0.0)),
             ),
         ];
-        if self.model.schema == SchemaFamily::Ifc2x3 {
+        if self.model.schema == Schema::Ifc2x3 {
             properties.push((
                 "ScheduleNote",
                 Value::typed(

@@ -33,7 +33,7 @@ END-ISO-10303-21;
 pub(crate) fn target(bytes: &[u8]) -> TargetModel<'_> {
     TargetModel {
         bytes,
-        schema: SchemaFamily::Ifc4,
+        schema: Schema::Ifc4,
         max_id: 18,
         metres_per_unit: 0.001,
         project: EntityId(12),
@@ -171,7 +171,7 @@ fn ifc2x3_gets_property_sets_and_a_note_but_no_4d_entities() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("old.ifc");
     let model = TargetModel {
-        schema: SchemaFamily::Ifc2x3,
+        schema: Schema::Ifc2x3,
         ..target(MODEL.as_bytes())
     };
     write_back(&out, &model, &schedule()).unwrap();

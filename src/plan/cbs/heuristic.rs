@@ -65,9 +65,18 @@ fn cover_component(edges: &[(usize, usize, u64)]) -> u64 {
     }
     let mut best = greedy_cover(&weight);
     let mut x = vec![0u64; n];
-    branch(&weight, 0, 0, &mut x, &mut best);
+    let mut budget = BRANCH_BUDGET;
+    branch(&weight, 0, 0, &mut x, &mut best, &mut budget);
+    if budget == 0 {
+        // With weighted step costs the edge weights reach the hundreds and the exact search can
+        // explode; a greedy matching is a weaker but still admissible bound.
+        return greedy_matching(edges);
+    }
     best
 }
+
+/// Branch-and-bound nodes one exact cover may visit before it falls back to the matching bound.
+const BRANCH_BUDGET: u32 = 20_000;
 
 /// A feasible cover (an upper bound) to start the branch and bound from.
 fn greedy_cover(weight: &[Vec<u64>]) -> u64 {
@@ -81,10 +90,18 @@ fn greedy_cover(weight: &[Vec<u64>]) -> u64 {
     x.iter().sum()
 }
 
-fn branch(weight: &[Vec<u64>], i: usize, sum: u64, x: &mut Vec<u64>, best: &mut u64) {
-    if sum >= *best {
+fn branch(
+    weight: &[Vec<u64>],
+    i: usize,
+    sum: u64,
+    x: &mut Vec<u64>,
+    best: &mut u64,
+    budget: &mut u32,
+) {
+    if sum >= *best || *budget == 0 {
         return;
     }
+    *budget -= 1;
     if i == weight.len() {
         *best = sum;
         return;
@@ -102,7 +119,7 @@ fn branch(weight: &[Vec<u64>], i: usize, sum: u64, x: &mut Vec<u64>, best: &mut 
         .max(low);
     for value in low..=high {
         x[i] = value;
-        branch(weight, i + 1, sum + value, x, best);
+        branch(weight, i + 1, sum + value, x, best, budget);
     }
     x[i] = 0;
 }
