@@ -322,3 +322,24 @@ fn sample_house_couch_carries_its_uniformat_classification() {
         Some(sitefleet::ifc::EntityId(59964))
     );
 }
+
+/// README: ifc-lite meshes all 1083 Office_A products and all 2636 ISSUE_021 products that
+/// IfcOpenShell has geometry for, so (nearly) every footprint there must be a mesh union.
+#[test]
+fn meshable_files_get_mesh_footprints() {
+    for (name, at_least) in [
+        ("Office_A_20110811.ifc", 1083),
+        ("ISSUE_021_Mini Project.ifc", 2636),
+    ] {
+        let Some(model) = open(name) else { return };
+        let meshed = model
+            .products()
+            .iter()
+            .filter(|p| p.shape.source == ShapeSource::Mesh)
+            .count();
+        assert!(
+            meshed >= at_least,
+            "{name}: {meshed} mesh footprints, expected at least {at_least}"
+        );
+    }
+}

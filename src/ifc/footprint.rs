@@ -30,6 +30,9 @@ const FAR_AWAY: f64 = 1.3e7;
 /// Classes whose triangles are kept as terrain surfaces.
 const TERRAIN_CLASSES: [&str; 3] = ["IfcSite", "IfcGeographicElement", "IfcGeotechnicalElement"];
 
+/// Most plan triangles unioned into one footprint; larger meshes get their vertex hull.
+const MAX_UNION_TRIANGLES: usize = 5_000;
+
 /// Most nodes walked when collecting a representation's points for the fallback hull.
 const FALLBACK_WALK_LIMIT: usize = 200_000;
 
@@ -242,12 +245,17 @@ fn union_of_triangles(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> MultiPol
             let [a, b, c] = t.map(|i| vertices[i as usize]);
             let twice_area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
             (twice_area.abs() / 2.0 > MIN_AREA).then(|| {
+                // Top and bottom faces of a solid project with opposite windings; under a
+                // non-zero fill rule they would cancel, so every triangle is made counter-clockwise.
+                let (b, c) = if twice_area > 0.0 { (b, c) } else { (c, b) };
                 let ring = [a, b, c, a].map(|p| Coord { x: p[0], y: p[1] });
                 Polygon::new(LineString::from(ring.to_vec()), Vec::new())
             })
         })
         .collect();
-    if polygons.is_empty() {
+    // The union costs superlinear time: one 1.7 MB wall (corpus file 450) took 20 s. Beyond this
+    // many triangles the caller falls back to the hull of the vertices.
+    if polygons.is_empty() || polygons.len() > MAX_UNION_TRIANGLES {
         return MultiPolygon(Vec::new());
     }
     geo::unary_union(&polygons)
@@ -361,7 +369,8 @@ mod tests {
             [2.0, 1.0, 3.0],
             [0.0, 1.0, 3.0],
         ];
-        let t = [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7], [0, 1, 5]];
+        // The bottom faces wind clockwise seen from above, as in a closed solid.
+        let t = [[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5]];
         let footprint = union_of_triangles(&v, &t);
         assert_eq!(footprint.0.len(), 1);
         assert!((footprint.unsigned_area() - 2.0).abs() < 1e-9);
