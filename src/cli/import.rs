@@ -38,7 +38,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let model = Model::open(&args.file).map_err(Failure::bad_input)?;
     let options = ImportOptions {
         cell_size: args.cell_size,
-        true_north_deg: None,
+        // The map's north in engineering axes: IfcMapConversion rotates the engineering X axis by
+        // `rotation` counter-clockwise from east, so north lies at -rotation from +y.
+        true_north_deg: model
+            .georef()
+            .and_then(|g| g.map_conversion.as_ref())
+            .map(|m| -m.rotation.to_degrees()),
     };
     let grid = SiteGrid::build(model.products(), &rules, &options)
         .with_context(|| format!("cannot build the site grid of {}", args.file.display()))

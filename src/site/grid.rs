@@ -199,7 +199,8 @@ impl SiteGrid {
         let extent = if site_footprints.is_empty() {
             let mut rect: Option<Rect> = None;
             for (p, role) in products.iter().zip(&roles) {
-                if matches!(role, None | Some(Role::Ignore)) {
+                // Unmapped products count: a coordinator should see them on the grid.
+                if *role == Some(Role::Ignore) {
                     continue;
                 }
                 let r = bounds(&p.shape.footprint).or_else(|| {
@@ -1023,6 +1024,13 @@ pub(crate) mod tests {
             SiteGrid::build(&[], &Rules::builtin(), &ImportOptions::default()),
             Err(SiteError::EmptyExtent)
         ));
+        // A model with only an unmapped proxy still gets a grid round it (and a warning).
+        let lone = [product("IfcBuildingElementProxy")
+            .name("Thing")
+            .rect(0.0, 0.0, 5.0, 5.0)
+            .build()];
+        let g = SiteGrid::build(&lone, &Rules::builtin(), &ImportOptions::default()).unwrap();
+        assert_eq!((g.width, g.height, g.warnings.len()), (3, 3, 2));
         let opts = ImportOptions {
             cell_size: Some(0.0),
             ..ImportOptions::default()
