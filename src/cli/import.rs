@@ -70,10 +70,22 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     let n_free = grid.layers.blocked.iter().filter(|b| b.is_none()).count();
     let reasons: Vec<String> = reasons.iter().map(|(r, n)| format!("{n} {r:?}")).collect();
-    println!("cells: {n_free} free; blocked: {}", if reasons.is_empty() { "none".to_string() } else { reasons.join(", ") });
+    println!(
+        "cells: {n_free} free; blocked: {}",
+        if reasons.is_empty() {
+            "none".to_string()
+        } else {
+            reasons.join(", ")
+        }
+    );
     let mut roles: BTreeMap<String, usize> = BTreeMap::new();
     for m in &grid.mapping {
-        *roles.entry(m.role.map_or_else(|| "unmapped".to_string(), |r| r.to_string())).or_default() += 1;
+        *roles
+            .entry(
+                m.role
+                    .map_or_else(|| "unmapped".to_string(), |r| r.to_string()),
+            )
+            .or_default() += 1;
     }
     let roles: Vec<String> = roles.iter().map(|(r, n)| format!("{r} {n}")).collect();
     println!("roles: {}", roles.join(", "));
@@ -89,9 +101,17 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         );
     }
     for o in &grid.danger_objects {
-        println!("  danger    {:<32} C_o {} radius {} m", o.name, o.intensity, o.radius);
+        println!(
+            "  danger    {:<32} C_o {} radius {} m",
+            o.name, o.intensity, o.radius
+        );
     }
-    for w in model.warnings().iter().map(ToString::to_string).chain(grid.warnings.iter().cloned()) {
+    for w in model
+        .warnings()
+        .iter()
+        .map(ToString::to_string)
+        .chain(grid.warnings.iter().cloned())
+    {
         eprintln!("warning: {w}");
     }
     for f in files {

@@ -197,24 +197,30 @@ impl SiteGrid {
             .map(|p| &p.shape.footprint)
             .collect();
         let extent = if site_footprints.is_empty() {
-            let mut rect: Option<Rect> = None;
-            for (p, role) in products.iter().zip(&roles) {
-                // Unmapped products count: a coordinator should see them on the grid.
-                if *role == Some(Role::Ignore) {
-                    continue;
+            // Mapped products first; only when none has a shape, the unmapped ones (so a
+            // model of nothing but unknown proxies still gets a grid), then the terrain.
+            let extent_of = |want: &dyn Fn(Option<Role>) -> bool| {
+                let mut rect: Option<Rect> = None;
+                for (p, role) in products.iter().zip(&roles) {
+                    if !want(*role) {
+                        continue;
+                    }
+                    let r = bounds(&p.shape.footprint).or_else(|| {
+                        p.shape.origin.map(|o| Rect {
+                            x0: o[0],
+                            y0: o[1],
+                            x1: o[0],
+                            y1: o[1],
+                        })
+                    });
+                    if let Some(r) = r {
+                        rect = Some(merge(rect, r));
+                    }
                 }
-                let r = bounds(&p.shape.footprint).or_else(|| {
-                    p.shape.origin.map(|o| Rect {
-                        x0: o[0],
-                        y0: o[1],
-                        x1: o[0],
-                        y1: o[1],
-                    })
-                });
-                if let Some(r) = r {
-                    rect = Some(merge(rect, r));
-                }
-            }
+                rect
+            };
+            let mut rect = extent_of(&|r| r.is_some_and(|r| r != Role::Ignore))
+                .or_else(|| extent_of(&|r| r.is_none()));
             if !terrain.is_empty() && rect.is_none() {
                 rect = terrain_bounds(products, &roles);
             }
@@ -454,10 +460,10 @@ impl SiteGrid {
                 Some(Blocked::OutsideSite)
             } else if w.clears {
                 None
-            } else if has_terrain && cfg.require_terrain && layers.gradient[c].is_none() {
-                Some(Blocked::NoTerrain)
             } else if obstacle {
                 Some(Blocked::Obstacle)
+            } else if has_terrain && cfg.require_terrain && layers.gradient[c].is_none() {
+                Some(Blocked::NoTerrain)
             } else if w.fence && !w.gate {
                 Some(Blocked::Fence)
             } else if layers.gradient[c].is_some_and(|g| g > cfg.max_slope) {

@@ -14,10 +14,10 @@ use super::rules::{LayerValues, Weights};
 pub enum Blocked {
     /// Outside the IfcSite footprint.
     OutsideSite,
-    /// Terrain is required but none covers the cell (the paper's NaN).
-    NoTerrain,
     /// An obstacle covers at least the configured share of the cell.
     Obstacle,
+    /// Terrain is required but none covers the cell (the paper's NaN).
+    NoTerrain,
     /// A fence's line crosses the cell.
     Fence,
     /// The terrain gradient exceeds the impassable threshold.
@@ -62,8 +62,9 @@ impl Layers {
 const SAMPLES: usize = 4;
 
 /// The gradient (percent) and mean elevation of the terrain over a square cell, by a
-/// least-squares plane through `SAMPLES²` interpolated points. `None` when fewer than half the
-/// samples fall on the terrain (the cell is mostly off the surface).
+/// least-squares plane through `SAMPLES²` interpolated points. `None` when fewer than a quarter
+/// of the samples fall on the terrain (the cell is essentially off the surface); a partly
+/// covered cell, such as one beside a building cut out of the site body, keeps its gradient.
 pub fn cell_gradient(terrain: &Terrain, x0: f64, y0: f64, size: f64) -> Option<(f64, f64)> {
     let mut samples = Vec::with_capacity(SAMPLES * SAMPLES);
     for b in 0..SAMPLES {
@@ -75,7 +76,7 @@ pub fn cell_gradient(terrain: &Terrain, x0: f64, y0: f64, size: f64) -> Option<(
             }
         }
     }
-    if samples.len() * 2 < SAMPLES * SAMPLES {
+    if samples.len() * 4 < SAMPLES * SAMPLES {
         return None;
     }
     let (gx, gy) = fit_gradient(&samples)?;
