@@ -197,23 +197,30 @@ impl SiteGrid {
             .map(|p| &p.shape.footprint)
             .collect();
         let extent = if site_footprints.is_empty() {
-            let mut rect: Option<Rect> = None;
-            for (p, role) in products.iter().zip(&roles) {
-                if matches!(role, None | Some(Role::Ignore)) {
-                    continue;
+            // Mapped products first; only when none has a shape, the unmapped ones (so a
+            // model of nothing but unknown proxies still gets a grid), then the terrain.
+            let extent_of = |want: &dyn Fn(Option<Role>) -> bool| {
+                let mut rect: Option<Rect> = None;
+                for (p, role) in products.iter().zip(&roles) {
+                    if !want(*role) {
+                        continue;
+                    }
+                    let r = bounds(&p.shape.footprint).or_else(|| {
+                        p.shape.origin.map(|o| Rect {
+                            x0: o[0],
+                            y0: o[1],
+                            x1: o[0],
+                            y1: o[1],
+                        })
+                    });
+                    if let Some(r) = r {
+                        rect = Some(merge(rect, r));
+                    }
                 }
-                let r = bounds(&p.shape.footprint).or_else(|| {
-                    p.shape.origin.map(|o| Rect {
-                        x0: o[0],
-                        y0: o[1],
-                        x1: o[0],
-                        y1: o[1],
-                    })
-                });
-                if let Some(r) = r {
-                    rect = Some(merge(rect, r));
-                }
-            }
+                rect
+            };
+            let mut rect = extent_of(&|r| r.is_some_and(|r| r != Role::Ignore))
+                .or_else(|| extent_of(&|r| r.is_none()));
             if !terrain.is_empty() && rect.is_none() {
                 rect = terrain_bounds(products, &roles);
             }
@@ -453,10 +460,10 @@ impl SiteGrid {
                 Some(Blocked::OutsideSite)
             } else if w.clears {
                 None
-            } else if has_terrain && cfg.require_terrain && layers.gradient[c].is_none() {
-                Some(Blocked::NoTerrain)
             } else if obstacle {
                 Some(Blocked::Obstacle)
+            } else if has_terrain && cfg.require_terrain && layers.gradient[c].is_none() {
+                Some(Blocked::NoTerrain)
             } else if w.fence && !w.gate {
                 Some(Blocked::Fence)
             } else if layers.gradient[c].is_some_and(|g| g > cfg.max_slope) {
@@ -1023,6 +1030,13 @@ pub(crate) mod tests {
             SiteGrid::build(&[], &Rules::builtin(), &ImportOptions::default()),
             Err(SiteError::EmptyExtent)
         ));
+        // A model with only an unmapped proxy still gets a grid round it (and a warning).
+        let lone = [product("IfcBuildingElementProxy")
+            .name("Thing")
+            .rect(0.0, 0.0, 5.0, 5.0)
+            .build()];
+        let g = SiteGrid::build(&lone, &Rules::builtin(), &ImportOptions::default()).unwrap();
+        assert_eq!((g.width, g.height, g.warnings.len()), (3, 3, 2));
         let opts = ImportOptions {
             cell_size: Some(0.0),
             ..ImportOptions::default()
