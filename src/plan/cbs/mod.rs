@@ -385,7 +385,7 @@ impl<'a> Cbs<'a> {
         let n = self.nodes[id as usize].conflicts.len();
         let wanted = self.optimal()
             && (self.options.prioritize_conflicts
-                || self.options.heuristic == HighLevelHeuristic::Cg);
+                || self.options.heuristic != HighLevelHeuristic::Zero);
         if !wanted {
             return vec![Class::Non; n];
         }
@@ -403,18 +403,21 @@ impl<'a> Cbs<'a> {
     /// The node's heuristic; `None` when some pair of agents cannot be solved (a dead node).
     fn heuristic(&mut self, id: NodeId, state: &State, classes: &[Class]) -> Option<u64> {
         let conflicts = self.nodes[id as usize].conflicts.clone();
-        let mut pairs: Vec<(usize, usize, bool)> = conflicts
+        let mut pairs: Vec<(usize, usize, Class)> = conflicts
             .iter()
             .zip(classes)
-            .map(|(c, &class)| (c.a.min(c.b), c.a.max(c.b), class == Class::Cardinal))
+            .map(|(c, &class)| (c.a.min(c.b), c.a.max(c.b), class))
             .collect();
         pairs.sort_unstable();
         let mut edges = Vec::new();
         for group in pairs.chunk_by(|x, y| (x.0, x.1) == (y.0, y.1)) {
             let (a, b) = (group[0].0, group[0].1);
-            let cardinal = group.iter().any(|p| p.2);
-            let weight = match self.options.heuristic {
-                HighLevelHeuristic::Cg => u64::from(cardinal),
+            let best = group.iter().map(|p| p.2).min().unwrap_or(Class::Non);
+            // A pair with only non-cardinal conflicts rarely costs extra; leaving it out (weight
+            // 0) keeps the cover admissible and saves its sub-search.
+            let weight = match (self.options.heuristic, best) {
+                (_, Class::Non) => 0,
+                (HighLevelHeuristic::Cg, class) => u64::from(class == Class::Cardinal),
                 _ => self.pair_weight(a, b, state)?,
             };
             if weight > 0 {
