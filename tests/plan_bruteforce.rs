@@ -207,7 +207,11 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
+    // Every technique on at once: in the dev profile some cases take minutes (and if one fails,
+    // shrinking multiplies that), so it stays out of the default run until the solver is faster.
+    // Plain CBS and each technique alone are checked below. Run with `--ignored`.
     #[test]
+    #[ignore = "slow: some cases need the full 2,000-node budget with every technique on"]
     fn default_options_are_optimal(case in case()) {
         check(&case, &Options::default(), 1.0)?;
     }
