@@ -544,16 +544,8 @@ fn equipment_type(kind: &str) -> (&'static str, Option<&str>) {
 
 /// `start + seconds` as a local IfcDateTime, `YYYY-MM-DDThh:mm:ss` (whole seconds).
 fn ifc_date_time(start: PrimitiveDateTime, seconds: f64) -> String {
-    let t = start + time::Duration::seconds(seconds.round() as i64);
-    format!(
-        "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}",
-        t.year(),
-        u8::from(t.month()),
-        t.day(),
-        t.hour(),
-        t.minute(),
-        t.second()
-    )
+    // Whole seconds carry no fraction, so the timetable's clock gives exactly this form.
+    super::timetable::local_time(start, seconds.round())
 }
 
 /// Whole seconds as an ISO 8601 duration with day, hour, minute and second parts, e.g. `PT1H2M3S`.
