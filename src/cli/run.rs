@@ -61,6 +61,11 @@ pub struct Args {
 
 /// Runs `sitefleet run`.
 pub fn run(args: &Args) -> Result<(), Failure> {
+    if !args.deadline.is_finite() || args.deadline <= 0.0 {
+        return Err(Failure::bad_input(anyhow!(
+            "--deadline must be a positive number of seconds"
+        )));
+    }
     let (model_path, fleet_path) = inputs(args).map_err(Failure::bad_input)?;
     let rules = match &args.rules {
         Some(path) => Rules::load(path).map_err(Failure::bad_input)?,
@@ -78,17 +83,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let project_start = project_start(&fleet).map_err(Failure::bad_input)?;
     let trips = fleet.resolve(&grid).map_err(Failure::bad_input)?;
     let instance = instance(&grid, &fleet, &trips).map_err(Failure::bad_input)?;
-    if !args.deadline.is_finite() || args.deadline <= 0.0 {
-        return Err(Failure::bad_input(anyhow!(
-            "--deadline must be a positive number of seconds"
-        )));
-    }
-
-    if !args.deadline.is_finite() || args.deadline <= 0.0 {
-        return Err(Failure::bad_input(anyhow!(
-            "--deadline must be a positive number of seconds"
-        )));
-    }
     let started = Instant::now();
     let plan = plan_within(&instance, args).map_err(|error| match error {
         error @ PlanError::Halted { .. } => Failure {
