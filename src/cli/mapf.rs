@@ -8,18 +8,33 @@ use anyhow::Context;
 use super::Failure;
 use crate::plan::{self, Halt, Options, PlanError, movingai};
 
-/// Arguments of `sitefleet mapf`.
+/// A MovingAI instance on the command line: `--map M.map --scen S.scen --agents K`.
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub struct InstanceArgs {
     /// The MovingAI `.map` file.
     #[arg(long)]
     pub map: PathBuf,
     /// The MovingAI `.scen` file.
     #[arg(long)]
     pub scen: PathBuf,
-    /// Plan for the first K agents of the scenario.
+    /// The instance is the first K agents of the scenario.
     #[arg(long, value_name = "K")]
     pub agents: usize,
+}
+
+impl InstanceArgs {
+    /// Reads the instance; parse errors name the file and line (exit code 2).
+    pub fn read(&self) -> Result<plan::Instance, Failure> {
+        movingai::read_instance(&self.map, &self.scen, self.agents).map_err(Failure::bad_input)
+    }
+}
+
+/// Arguments of `sitefleet mapf`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The instance to plan.
+    #[command(flatten)]
+    pub instance: InstanceArgs,
     /// Bounded-suboptimal search: sum of costs ≤ W × lower bound (W > 1); optimal when absent.
     #[arg(long, value_name = "W")]
     pub suboptimality: Option<f64>,
@@ -36,8 +51,7 @@ pub struct Args {
 
 /// Runs `sitefleet mapf`.
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let instance =
-        movingai::read_instance(&args.map, &args.scen, args.agents).map_err(Failure::bad_input)?;
+    let instance = args.instance.read()?;
     let options = options(args.suboptimality, args.time_limit)?;
     let started = Instant::now();
     match plan::solve(&instance, &options) {

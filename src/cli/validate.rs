@@ -6,20 +6,14 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 
 use super::Failure;
-use crate::plan::{self, Cell, movingai};
+use crate::plan::{self, Cell};
 
 /// Arguments of `sitefleet validate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The MovingAI `.map` file.
-    #[arg(long)]
-    pub map: PathBuf,
-    /// The MovingAI `.scen` file.
-    #[arg(long)]
-    pub scen: PathBuf,
-    /// The instance is the first K agents of the scenario.
-    #[arg(long, value_name = "K")]
-    pub agents: usize,
+    /// The instance the paths are for.
+    #[command(flatten)]
+    pub instance: super::mapf::InstanceArgs,
     /// The paths, one line per agent in scenario order: `x,y x,y …`.
     #[arg(long, value_name = "FILE")]
     pub paths: PathBuf,
@@ -30,8 +24,7 @@ pub struct Args {
 
 /// Runs `sitefleet validate`.
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let instance =
-        movingai::read_instance(&args.map, &args.scen, args.agents).map_err(Failure::bad_input)?;
+    let instance = args.instance.read()?;
     let paths = read_paths(&args.paths).map_err(Failure::bad_input)?;
     let cost = plan::validate(&instance, &paths)
         .with_context(|| format!("{} is not a valid plan", args.paths.display()))
