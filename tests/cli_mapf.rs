@@ -16,26 +16,23 @@ fn mapf_writes_optimal_paths_that_validate_accepts_and_validate_rejects_a_mismat
     );
     let dir = tempfile::tempdir().unwrap();
     let paths = dir.path().join("paths.txt");
-    let run = |args: &[&std::ffi::OsStr]| {
+    // `sitefleet <command> --map M --scen S --agents K --paths P [extra…]`.
+    let run = |command: &str, agents: &str, extra: &[&str]| {
         assert_cmd::Command::cargo_bin("sitefleet")
             .unwrap()
-            .args(args)
+            .arg(command)
+            .arg("--map")
+            .arg(&map)
+            .arg("--scen")
+            .arg(&scen)
+            .args(["--agents", agents, "--paths"])
+            .arg(&paths)
+            .args(extra)
             .output()
             .unwrap()
     };
 
-    let planned = run(&[
-        "mapf".as_ref(),
-        "--map".as_ref(),
-        map.as_os_str(),
-        "--scen".as_ref(),
-        scen.as_os_str(),
-        "--agents".as_ref(),
-        "10".as_ref(),
-        "--paths".as_ref(),
-        paths.as_os_str(),
-        "--json".as_ref(),
-    ]);
+    let planned = run("mapf", "10", &["--json"]);
     assert!(
         planned.status.success(),
         "{}",
@@ -46,17 +43,7 @@ fn mapf_writes_optimal_paths_that_validate_accepts_and_validate_rejects_a_mismat
     assert_eq!(json["soc"], 238);
     assert_eq!(std::fs::read_to_string(&paths).unwrap().lines().count(), 10);
 
-    let checked = run(&[
-        "validate".as_ref(),
-        "--map".as_ref(),
-        map.as_os_str(),
-        "--scen".as_ref(),
-        scen.as_os_str(),
-        "--agents".as_ref(),
-        "10".as_ref(),
-        "--paths".as_ref(),
-        paths.as_os_str(),
-    ]);
+    let checked = run("validate", "10", &[]);
     assert!(
         checked.status.success(),
         "{}",
@@ -64,17 +51,7 @@ fn mapf_writes_optimal_paths_that_validate_accepts_and_validate_rejects_a_mismat
     );
     assert!(String::from_utf8_lossy(&checked.stdout).contains("soc 238"));
 
-    let wrong_k = run(&[
-        "validate".as_ref(),
-        "--map".as_ref(),
-        map.as_os_str(),
-        "--scen".as_ref(),
-        scen.as_os_str(),
-        "--agents".as_ref(),
-        "11".as_ref(),
-        "--paths".as_ref(),
-        paths.as_os_str(),
-    ]);
+    let wrong_k = run("validate", "11", &[]);
     assert_eq!(wrong_k.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&wrong_k.stderr).contains("expected 11 paths"));
 }
