@@ -22,7 +22,7 @@ use crate::export::ifc::{
 use crate::export::report::{self, ReportData};
 use crate::export::timetable::{self, MachineTimetable};
 use crate::ifc::{EntityId, Model};
-use crate::plan::{self, Agent, Cell, Grid, Halt, Instance, Options, PlanError};
+use crate::plan::{self, Halt, Instance, Options, PlanError};
 use crate::site::{self, Fleet, ImportOptions, Rules, SiteGrid};
 
 /// The sample `sitefleet run` uses when no model is given.
@@ -82,7 +82,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let fleet = Fleet::load(&fleet_path).map_err(Failure::bad_input)?;
     let project_start = project_start(&fleet).map_err(Failure::bad_input)?;
     let trips = fleet.resolve(&grid).map_err(Failure::bad_input)?;
-    let instance = instance(&grid, &fleet, &trips).map_err(Failure::bad_input)?;
+    let instance = plan::site_instance(&grid, &fleet, &trips).map_err(Failure::bad_input)?;
     let started = Instant::now();
     let plan = plan_within(&instance, args).map_err(|error| match error {
         error @ PlanError::Halted { .. } => Failure {
@@ -248,26 +248,6 @@ fn project_start(fleet: &Fleet) -> anyhow::Result<PrimitiveDateTime> {
         )
     })?;
     Ok(PrimitiveDateTime::new(at.date(), at.time()))
-}
-
-/// The planning instance: the grid's integer step costs and one agent per resolved trip.
-fn instance(grid: &SiteGrid, fleet: &Fleet, trips: &[site::Trip]) -> Result<Instance, PlanError> {
-    let costs = grid.step_costs(grid.cost_scale);
-    let plan_grid = Grid::new(grid.width as u32, grid.height as u32, costs)?;
-    let agents = trips
-        .iter()
-        .map(|trip| {
-            let machine = &fleet.machines[trip.machine];
-            let mut agent = Agent::new(
-                machine.id.clone(),
-                Cell::new(trip.start[0], trip.start[1]),
-                Cell::new(trip.goal[0], trip.goal[1]),
-            );
-            agent.priority = machine.priority;
-            agent
-        })
-        .collect();
-    Instance::new(plan_grid, agents)
 }
 
 /// One timetable per machine: its cells, their centres and its step time.

@@ -10,7 +10,8 @@
 //! Where things live: `grid.rs` ([`Grid`], [`Cell`]), `instance.rs` ([`Instance`] and the
 //! distance tables), `constraints.rs`, `low_level.rs` (space-time A* and its focal variant),
 //! `cbs/` (the high level and one file per technique), [`validate`] (the independent checker),
-//! [`movingai`] (benchmark files), `options.rs` ([`Options`], [`Halt`]), `solution.rs` ([`Plan`],
+//! [`movingai`] (benchmark files), `options.rs` ([`Options`], [`Halt`]), `site.rs` ([`site_instance`]: a site grid and fleet
+//! as a planning problem), `solution.rs` ([`Plan`],
 //! [`Stats`]).
 //!
 //! Invariants: the layer does no I/O except [`movingai`]; deterministic (no RNG, no hash-order
@@ -39,6 +40,7 @@ mod instance;
 mod low_level;
 pub mod movingai;
 mod options;
+mod site;
 mod solution;
 mod validate;
 
@@ -49,7 +51,8 @@ pub use error::PlanError;
 pub use grid::{Cell, CellId, Grid};
 pub use instance::{Agent, Instance};
 pub use options::{Halt, HighLevelHeuristic, Options};
-pub use solution::{ConflictTally, Plan, Stats};
+pub use site::site_instance;
+pub use solution::{CellConflicts, ConflictTally, Plan, Stats};
 pub use validate::{Cost, ValidationError, validate};
 
 /// Plans conflict-free paths for every agent of `instance`.

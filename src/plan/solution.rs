@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use super::Cell;
 
-/// Conflicts counted by type, by cell and by agent.
+/// Conflicts counted by type, by cell, by agent and by pair of agents.
 #[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct ConflictTally {
     /// Vertex conflicts (two agents in one cell at one time, neither at its goal for good).
@@ -13,20 +13,62 @@ pub struct ConflictTally {
     pub edge: u64,
     /// Conflicts with an agent that sits at its goal for good.
     pub target: u64,
-    /// Conflicts per cell (for an edge conflict, the cell the first agent enters).
+    /// Conflicts per cell, split by type (for an edge conflict, the cell the first agent enters;
+    /// for a target conflict, the goal cell). Serialised as a list of `{x, y, vertex, edge, target}`.
     #[serde(serialize_with = "cells_as_list")]
-    pub by_cell: BTreeMap<Cell, u64>,
+    pub by_cell: BTreeMap<Cell, CellConflicts>,
     /// Conflicts per agent, in input order (each conflict counts for both agents).
     pub by_agent: Vec<u64>,
+    /// Conflicts per pair of agents `(a, b)` with `a < b`, in input order. Serialised as a list
+    /// of `[a, b, count]`.
+    #[serde(serialize_with = "pairs_as_list")]
+    pub by_pair: BTreeMap<(usize, usize), u64>,
 }
 
-fn cells_as_list<S: serde::Serializer>(map: &BTreeMap<Cell, u64>, s: S) -> Result<S::Ok, S::Error> {
-    use serde::ser::SerializeSeq;
-    let mut seq = s.serialize_seq(Some(map.len()))?;
-    for (cell, count) in map {
-        seq.serialize_element(&(cell.x, cell.y, count))?;
+/// The conflicts met in one cell, by type.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct CellConflicts {
+    /// Vertex conflicts.
+    pub vertex: u64,
+    /// Edge (swap) conflicts.
+    pub edge: u64,
+    /// Conflicts with an agent sitting at its goal.
+    pub target: u64,
+}
+
+impl CellConflicts {
+    /// All conflicts in the cell.
+    pub fn total(&self) -> u64 {
+        self.vertex + self.edge + self.target
     }
-    seq.end()
+}
+
+fn cells_as_list<S: serde::Serializer>(
+    map: &BTreeMap<Cell, CellConflicts>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    #[derive(serde::Serialize)]
+    struct Row {
+        x: u32,
+        y: u32,
+        vertex: u64,
+        edge: u64,
+        target: u64,
+    }
+    s.collect_seq(map.iter().map(|(cell, c)| Row {
+        x: cell.x,
+        y: cell.y,
+        vertex: c.vertex,
+        edge: c.edge,
+        target: c.target,
+    }))
+}
+
+fn pairs_as_list<S: serde::Serializer>(
+    map: &BTreeMap<(usize, usize), u64>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    s.collect_seq(map.iter().map(|(&(a, b), &n)| (a, b, n)))
 }
 
 impl ConflictTally {

@@ -615,21 +615,21 @@ fn tally(n_agents: usize) -> ConflictTally {
 
 fn record(tally: &mut ConflictTally, c: &Conflict, agents: &[usize], instance: &Instance) {
     let grid = instance.grid();
-    let cell = match c.kind {
-        Kind::Vertex { cell, .. } => {
-            tally.vertex += 1;
-            cell
-        }
-        Kind::Edge { to, .. } => {
-            tally.edge += 1;
-            to
-        }
-        Kind::Target { .. } => {
-            tally.target += 1;
-            instance.goal(agents[c.a])
-        }
+    let (cell, kind) = match c.kind {
+        Kind::Vertex { cell, .. } => (cell, 0),
+        Kind::Edge { to, .. } => (to, 1),
+        Kind::Target { .. } => (instance.goal(agents[c.a]), 2),
     };
-    *tally.by_cell.entry(grid.cell(cell)).or_default() += 1;
-    tally.by_agent[agents[c.a]] += 1;
-    tally.by_agent[agents[c.b]] += 1;
+    let here = tally.by_cell.entry(grid.cell(cell)).or_default();
+    let (total, in_cell) = match kind {
+        0 => (&mut tally.vertex, &mut here.vertex),
+        1 => (&mut tally.edge, &mut here.edge),
+        _ => (&mut tally.target, &mut here.target),
+    };
+    *total += 1;
+    *in_cell += 1;
+    let (a, b) = (agents[c.a], agents[c.b]);
+    tally.by_agent[a] += 1;
+    tally.by_agent[b] += 1;
+    *tally.by_pair.entry((a.min(b), a.max(b))).or_default() += 1;
 }
