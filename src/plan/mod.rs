@@ -10,7 +10,7 @@
 //! Where things live: `grid.rs` ([`Grid`], [`Cell`]), `instance.rs` ([`Instance`] and the
 //! distance tables), `constraints.rs`, `low_level.rs` (space-time A* and its focal variant),
 //! `cbs/` (the high level and one file per technique), [`validate`] (the independent checker),
-//! [`movingai`] (benchmark files), `options.rs` ([`Options`], [`Halt`]), `site.rs` ([`site_instance`]: a site grid and fleet
+//! [`movingai`] (benchmark files), [`replan`] (emergencies: replanning from the fleet's state at a time step), `options.rs` ([`Options`], [`Halt`]), `site.rs` ([`site_instance`]: a site grid and fleet
 //! as a planning problem), `solution.rs` ([`Plan`],
 //! [`Stats`]).
 //!
@@ -40,6 +40,7 @@ mod instance;
 mod low_level;
 pub mod movingai;
 mod options;
+pub mod replan;
 mod site;
 mod solution;
 mod validate;
@@ -61,9 +62,18 @@ pub use validate::{Cost, ValidationError, validate};
 /// [`PlanError::Infeasible`] when no conflict-free plan exists (proved by exhausting the search),
 /// [`PlanError::Halted`] with the best lower bound when `options.halt` fires first.
 pub fn solve(instance: &Instance, options: &Options) -> Result<Plan, PlanError> {
+    solve_constrained(instance, options, vec![Vec::new(); instance.n_agents()])
+}
+
+/// [`solve`] with `base[i]` binding agent `i` in every CT node (e.g. a delayed machine that may
+/// not leave its cell for a few steps, see [`replan`]).
+pub(crate) fn solve_constrained(
+    instance: &Instance,
+    options: &Options,
+    base: Vec<Vec<Constraint>>,
+) -> Result<Plan, PlanError> {
     let started = Instant::now();
     let agents: Vec<usize> = (0..instance.n_agents()).collect();
-    let base = vec![Vec::new(); agents.len()];
     let mut search = cbs::Cbs::new(instance, options, agents, base);
     let outcome = search.run().map_err(|e| match e {
         PlanError::Halted { lower_bound, .. } => PlanError::Halted {

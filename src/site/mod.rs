@@ -44,7 +44,8 @@ pub use grid::{ImportOptions, MAX_CELLS, MappingRecord, SiteGrid};
 pub use layers::{Blocked, Layers};
 pub use logistics::LogisticPoint;
 pub use output::{
-    GRID_JSON_VERSION, grid_json, mapping_csv, movingai_map, write_all, write_atomic,
+    GRID_JSON_VERSION, grid_json, load_grid_json, mapping_csv, movingai_map, read_grid_json,
+    write_all, write_atomic,
 };
 pub use picture::render_png;
 pub use rules::{
