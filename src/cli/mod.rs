@@ -12,6 +12,8 @@ mod bench;
 mod import;
 mod inspect;
 mod mapf;
+mod plan;
+mod replan;
 mod run;
 mod validate;
 
@@ -35,9 +37,13 @@ pub enum Command {
     Validate(validate::Args),
     /// Map the products through the rules and rasterise the site grid into DIR.
     Import(import::Args),
+    /// Plan the fleet on DIR/grid.json within the deadline and write DIR/plan.json.
+    Plan(plan::Args),
+    /// Replan DIR/plan.json after a delay, breakdown or blocked cell; write DIR/replan.json.
+    Replan(replan::Args),
     /// Import, plan and export in one go (with no model: a shipped sample).
     Run(run::Args),
-    /// Benchmarks: `bench import FILES…` (IFC throughput), `bench mapf` (the MovingAI set).
+    /// Benchmarks: `bench import FILES…` (IFC throughput), `bench mapf` (the MovingAI set), `bench replan`.
     Bench(bench::Args),
 }
 
@@ -75,6 +81,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Mapf(args) => mapf::run(&args),
         Command::Validate(args) => validate::run(&args),
         Command::Import(args) => import::run(&args),
+        Command::Plan(args) => plan::run(&args),
+        Command::Replan(args) => replan::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Bench(args) => bench::run(&args),
     };

@@ -24,8 +24,10 @@
 //! breadth-first order from the machine's cell, neighbours in grid order).
 //!
 //! Until the real-time planner (`plan::realtime`) lands, planning within the deadline goes
-//! through the one private function `plan_within` (optimal CBS with half the budget, then focal
-//! CBS with W = 1.5), which [`plan_within_deadline`] also exposes for `sitefleet plan`.
+//! through the one private function `plan_within` (optimal CBS for a slice of the budget, then
+//! focal CBS with W = 1.5), which [`plan_within_deadline`] also exposes for `sitefleet plan`
+//! (half the deadline optimal, as `sitefleet run` does). A replan gives optimal CBS at most
+//! 150 ms: a fleet standing still waits for the answer.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -39,6 +41,9 @@ use super::{
 const FOCAL_SUBOPTIMALITY: f64 = 1.5;
 /// Midway destinations tried, nearest first, before every machine is told to hold and resume.
 const MIDWAY_CANDIDATES: usize = 6;
+/// How long a replan lets optimal CBS try before it switches to focal search: issue 5 asks for
+/// every replan within 0.5 s, and focal search answers the paper-like sites in milliseconds.
+const REPLAN_OPTIMAL: Duration = Duration::from_millis(150);
 /// The share of the deadline the first attempt (the delayed machine waits in place) may use.
 const FIRST_ATTEMPT_SHARE: f64 = 0.5;
 
@@ -129,7 +134,8 @@ pub struct Replan {
     pub paths: Vec<Vec<Cell>>,
     /// The problem planned from `T` on; `None` when no machine is left to move.
     pub suffix: Option<Suffix>,
-    /// Agents whose path after `T` differs from the old plan, in instance order.
+    /// Agents still moving whose path after `T` differs from the old plan, in instance order
+    /// (broken and stopped machines are not counted).
     pub rerouted: Vec<usize>,
     /// Seconds spent, from the call to the answer.
     pub runtime_s: f64,
@@ -214,18 +220,21 @@ pub enum ReplanError {
 /// # Errors
 /// [`PlanError::Halted`] when neither search finishes in time, [`PlanError::Infeasible`].
 pub fn plan_within_deadline(instance: &Instance, deadline: Duration) -> Result<Plan, PlanError> {
-    plan_within(instance, &vec![Vec::new(); instance.n_agents()], deadline)
+    let no_constraints = vec![Vec::new(); instance.n_agents()];
+    plan_within(instance, &no_constraints, deadline / 2, deadline)
 }
 
-/// The one place that plans within a time budget (see the module docs).
+/// The one place that plans within a time budget (see the module docs): optimal CBS for at most
+/// `optimal` of `budget`, then focal CBS with what is left.
 fn plan_within(
     instance: &Instance,
     base: &[Vec<Constraint>],
+    optimal: Duration,
     budget: Duration,
 ) -> Result<Plan, PlanError> {
     let started = Instant::now();
-    let optimal = Options::default().with_halt(Halt::after(budget / 2));
-    match solve_constrained(instance, &optimal, base.to_vec()) {
+    let exact = Options::default().with_halt(Halt::after(optimal.min(budget)));
+    match solve_constrained(instance, &exact, base.to_vec()) {
         Err(PlanError::Halted { .. }) => {
             let rest = budget.saturating_sub(started.elapsed());
             let focal = Options::default()
@@ -235,6 +244,16 @@ fn plan_within(
         }
         other => other,
     }
+}
+
+/// [`plan_within`] for a replan, where an answer soon beats a proof of optimality: optimal CBS
+/// gets at most [`REPLAN_OPTIMAL`], a quarter of the budget when that is shorter.
+fn replan_within(
+    instance: &Instance,
+    base: &[Vec<Constraint>],
+    budget: Duration,
+) -> Result<Plan, PlanError> {
+    plan_within(instance, base, REPLAN_OPTIMAL.min(budget / 4), budget)
 }
 
 /// Where agent `i` is at time `t` (at its goal for good after its path ends).
@@ -354,7 +373,7 @@ pub fn replan(
             }
             _ => {
                 let budget = deadline.saturating_sub(started.elapsed());
-                let plan = plan_within(&problem, &vec![Vec::new(); active.len()], budget)?;
+                let plan = replan_within(&problem, &vec![Vec::new(); active.len()], budget)?;
                 (problem, plan)
             }
         };
@@ -380,6 +399,7 @@ pub fn replan(
         }
     }
     let rerouted = (0..n)
+        .filter(|&i| !out[i])
         .filter(|&i| {
             let (old, new) = (&paths[i], &new_paths[i]);
             let horizon = old.len().max(new.len());
@@ -560,7 +580,7 @@ fn plan_delay(
     } = delay;
     let base = delay_constraints(&problem, local, steps);
     let first = deadline.mul_f64(FIRST_ATTEMPT_SHARE);
-    match plan_within(&problem, &base, first.saturating_sub(started.elapsed())) {
+    match replan_within(&problem, &base, first.saturating_sub(started.elapsed())) {
         Ok(plan) => return Ok((problem, plan, Outcome::Replanned)),
         Err(PlanError::Halted { .. } | PlanError::Infeasible) => {}
         Err(other) => return Err(other.into()),
@@ -580,7 +600,7 @@ fn plan_delay(
         let Ok(detour) = suffix_instance(instance, problem.grid(), active, state, &goals) else {
             continue;
         };
-        if let Ok(plan) = plan_within(&detour, &base, budget) {
+        if let Ok(plan) = replan_within(&detour, &base, budget) {
             return Ok((detour, plan, Outcome::Midway { agent, cell }));
         }
     }
