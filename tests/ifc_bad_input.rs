@@ -7,8 +7,8 @@ use assert_cmd::Command;
 use geo::BoundingRect;
 use sitefleet::ifc::{EntityId, IfcError, Model, WarningKind};
 
-mod ifc_support;
-use ifc_support::VALID;
+mod support;
+use support::VALID_BOX_IFC as VALID;
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     let path = dir.join(name);

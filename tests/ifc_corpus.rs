@@ -5,23 +5,15 @@
 //! text, as noted at each check, never from this importer's output.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use geo::BoundingRect;
 use sitefleet::ifc::{Model, Product, ShapeSource, WarningKind};
 
+mod support;
+
 fn corpus_dir() -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/ifc_samples");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "corpus missing at {} but CI=true",
-        dir.display()
-    );
-    eprintln!("skipping: IFC corpus not found at {}", dir.display());
-    None
+    support::require_shared("ifc_corpus").map(|shared| shared.join("ifc_samples"))
 }
 
 fn open(name: &str) -> Option<Model> {

@@ -3,12 +3,12 @@
 use assert_cmd::Command;
 use serde_json::Value;
 
-mod ifc_support;
+mod support;
 
 fn fixture() -> (tempfile::TempDir, std::path::PathBuf) {
     let dir = tempfile::tempdir().expect("temp dir");
     let path = dir.path().join("box.ifc");
-    std::fs::write(&path, ifc_support::VALID).expect("writable");
+    std::fs::write(&path, support::VALID_BOX_IFC).expect("writable");
     (dir, path)
 }
 

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use sitefleet::ifc::{Classification, EntityId, Model, PropertyValue};
 
-mod ifc_support;
+mod support;
 
 const EXTRA: &str = "#40=IFCBUILDINGELEMENTPROXYTYPE('2YvctVUKr0kugbFTf53O9L',$,'crane type',$,$,(#41),$,$,$,.NOTDEFINED.);
 #41=IFCPROPERTYSET('3YvctVUKr0kugbFTf53O9L',$,'Pset_Crane',$,(#42,#43));
@@ -28,7 +28,7 @@ END-ISO-10303-21;
 ";
 
 fn model() -> Model {
-    let text = ifc_support::VALID.replace("ENDSEC;\nEND-ISO-10303-21;\n", EXTRA);
+    let text = support::VALID_BOX_IFC.replace("ENDSEC;\nEND-ISO-10303-21;\n", EXTRA);
     Model::from_bytes(text.as_bytes(), Path::new("crane.ifc")).expect("fixture opens")
 }
 

@@ -154,8 +154,11 @@ pub(crate) fn mesh_products(
     products: &[u32],
     unit_scale: f64,
 ) -> Vec<ProductGeometry> {
+    let mut spans: Vec<(u32, usize, usize)> = spans.collect();
+    let patched = as_definition_shapes(bytes, &mut spans);
+    let bytes = patched.as_deref().unwrap_or(bytes);
     let mut index = EntityIndex::default();
-    index.extend(spans.map(|(id, start, end)| (id, (start, end))));
+    index.extend(spans.into_iter().map(|(id, start, end)| (id, (start, end))));
     let index = Arc::new(index);
     // Byte-identical items (repeated beams, mapped families) are meshed once, across threads.
     let dedup = GeometryRouter::new_dedup_cache();
@@ -202,6 +205,56 @@ pub(crate) fn mesh_products(
             })
             .collect()
     })
+}
+
+/// The keyword of the records [`as_definition_shapes`] rewrites, and what it becomes.
+const BARE_REPRESENTATION: (&[u8], &[u8]) =
+    (b"IFCPRODUCTREPRESENTATION", b"IFCPRODUCTDEFINITIONSHAPE");
+
+/// `ifc-lite-geometry` meshes a product only through an IfcProductDefinitionShape, but IFC2X3
+/// types IfcProduct.Representation as its supertype IfcProductRepresentation, and some exporters
+/// write that bare supertype (AutoCAD Architecture 2010: every product of the corpus's
+/// `acad2010_objects.ifc`). Both have the same three attributes, so such a record is re-keyworded
+/// for the mesher: a copy of the file gets the rewritten records appended, and their spans point
+/// there. Returns `None` (and leaves `spans` alone) when no record needs it.
+fn as_definition_shapes(bytes: &[u8], spans: &mut [(u32, usize, usize)]) -> Option<Vec<u8>> {
+    let (from, to) = BARE_REPRESENTATION;
+    let mut copy: Option<Vec<u8>> = None;
+    for (_, start, end) in spans.iter_mut() {
+        let Some(record) = bytes.get(*start..*end) else {
+            continue;
+        };
+        // `#id=KEYWORD(`: the keyword starts after the `=` and any blanks.
+        let Some(eq) = record.iter().position(|&b| b == b'=') else {
+            continue;
+        };
+        let at = eq
+            + 1
+            + record[eq + 1..]
+                .iter()
+                .take_while(|b| b.is_ascii_whitespace())
+                .count();
+        let after = record.get(at + from.len()).copied();
+        let is_bare = record
+            .get(at..at + from.len())
+            .is_some_and(|k| k.eq_ignore_ascii_case(from))
+            && after.is_some_and(|b| b == b'(' || b.is_ascii_whitespace());
+        if !is_bare {
+            continue;
+        }
+        let copy = copy.get_or_insert_with(|| {
+            let mut c = bytes.to_vec();
+            c.push(b'\n');
+            c
+        });
+        let new_start = copy.len();
+        copy.extend_from_slice(&record[..at]);
+        copy.extend_from_slice(to);
+        copy.extend_from_slice(&record[at + from.len()..]);
+        (*start, *end) = (new_start, copy.len());
+        copy.push(b'\n');
+    }
+    copy
 }
 
 fn mesh_one(
@@ -284,4 +337,31 @@ pub(crate) fn record_refs(
         Some(ifc_lite_core::Token::EntityRef(id)) => Some(*id),
         _ => None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bare_product_representations_are_rekeyworded_in_a_copy() {
+        let text = b"#1=IFCPRODUCTREPRESENTATION($,$,(#2));\n#3= IfcProductRepresentation ($,$,());\n#4=IFCPRODUCTREPRESENTATIONX($,$,());\n";
+        let mut spans = vec![(1, 0, 38), (3, 39, 77), (4, 78, 115)];
+        assert_eq!(
+            &text[78..115],
+            b"#4=IFCPRODUCTREPRESENTATIONX($,$,());".as_slice()
+        );
+        let copy = as_definition_shapes(text, &mut spans).expect("two bare records");
+        assert_eq!(
+            &copy[..text.len()],
+            text.as_slice(),
+            "the original bytes stay in front"
+        );
+        let record = |k: usize| std::str::from_utf8(&copy[spans[k].1..spans[k].2]).unwrap();
+        assert_eq!(record(0), "#1=IFCPRODUCTDEFINITIONSHAPE($,$,(#2));");
+        assert_eq!(record(1), "#3= IFCPRODUCTDEFINITIONSHAPE ($,$,());");
+        assert_eq!(spans[2], (4, 78, 115), "another keyword is left alone");
+        let mut none = vec![(4, 78, 115)];
+        assert!(as_definition_shapes(text, &mut none).is_none());
+    }
 }

@@ -13,6 +13,7 @@
 //! - [`ios_bboxes`] and [`ios_blocked_mask`]: IfcOpenShell's element boxes and an independent
 //!   blocked-cell mask, cached in `<target>/ios-cache/` by the SHA-256 of input and script bytes;
 //!   [`bbox_agreement`] scores another set of boxes against IfcOpenShell's.
+//! - [`VALID_BOX_IFC`]: a minimal valid IFC4 file, the base of the hand-made fixtures.
 //!
 //! Invariants: outside CI a missing `shared/` or Python makes these helpers report "skipping …" and
 //! return `None` (or a skipped outcome); with `CI=true` they panic instead, so corpus and cross-tool
@@ -39,6 +40,33 @@ use serde::de::DeserializeOwned;
 use sha2::{Digest, Sha256};
 
 const MANIFEST_DIR: &str = env!("CARGO_MANIFEST_DIR");
+
+/// A 2 × 1 × 3 m box (millimetres) on an IfcBuildingElementProxy, placed at the origin.
+pub const VALID_BOX_IFC: &str = "ISO-10303-21;
+HEADER;
+FILE_DESCRIPTION(('ViewDefinition [test]'),'2;1');
+FILE_NAME('box.ifc','2026-01-01T00:00:00',(''),(''),'','','');
+FILE_SCHEMA(('IFC4'));
+ENDSEC;
+DATA;
+#1=IFCPROJECT('0YvctVUKr0kugbFTf53O9L',$,'project',$,$,$,$,(#30),#2);
+#2=IFCUNITASSIGNMENT((#3));
+#3=IFCSIUNIT(*,.LENGTHUNIT.,.MILLI.,.METRE.);
+#10=IFCCARTESIANPOINT((0.,0.,0.));
+#11=IFCAXIS2PLACEMENT3D(#10,$,$);
+#12=IFCLOCALPLACEMENT($,#11);
+#13=IFCBUILDINGELEMENTPROXY('1YvctVUKr0kugbFTf53O9L',$,'box',$,$,#12,#20,$,$);
+#20=IFCPRODUCTDEFINITIONSHAPE($,$,(#21));
+#21=IFCSHAPEREPRESENTATION(#30,'Body','SweptSolid',(#22));
+#22=IFCEXTRUDEDAREASOLID(#23,#11,#25,3000.);
+#23=IFCRECTANGLEPROFILEDEF(.AREA.,$,#24,2000.,1000.);
+#24=IFCAXIS2PLACEMENT2D(#26,$);
+#25=IFCDIRECTION((0.,0.,1.));
+#26=IFCCARTESIANPOINT((0.,0.));
+#30=IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-05,#11,$);
+ENDSEC;
+END-ISO-10303-21;
+";
 
 /// Where the Python side of the tests lives: the reference scripts and the pin lists.
 fn python_dir() -> PathBuf {
