@@ -148,15 +148,18 @@ fn report() -> ReportData {
             machines: vec![
                 MachineConflicts {
                     machine: "EX-01".into(),
-                    counts: counts(3, 2),
+                    initial: 4,
+                    search: 4,
                 },
                 MachineConflicts {
                     machine: "TR-02".into(),
-                    counts: counts(2, 1),
+                    initial: 3,
+                    search: 3,
                 },
                 MachineConflicts {
                     machine: TRICKY_ID.into(),
-                    counts: counts(1, 0),
+                    initial: 2,
+                    search: 2,
                 },
             ],
         },
@@ -415,6 +418,88 @@ fn the_rest_of_the_page_is_drawn() {
     assert!(
         dom.contains("Gate west") && dom.contains("Store east"),
         "points labelled"
+    );
+}
+
+/// The heat map's counts, in data order, after the link picked `phase` and `kind`.
+fn heat_counts(chromium: &Path, page: &Path, phase: &str, kind: &str) -> Vec<u32> {
+    let dom = dump_dom(chromium, page, &format!("t=0&heat={phase}&conflict={kind}"));
+    tags_with(&dom, "rect", "data-count")
+        .iter()
+        .map(|r| attr(r, "data-count").parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn the_heat_map_toggles_phase_and_type() {
+    let Some(chromium) = chromium() else { return };
+    let (_dir, page) = written_report();
+    let data = report();
+    // Expected counts from the data: the chosen keys summed per cell, zero cells not drawn.
+    let expected = |keys: &[fn(&ConflictCounts) -> u32]| -> Vec<u32> {
+        data.conflicts
+            .cells
+            .iter()
+            .map(|c| keys.iter().map(|k| k(&c.counts)).sum())
+            .filter(|&n| n > 0)
+            .collect()
+    };
+    let iv: fn(&ConflictCounts) -> u32 = |c| c.initial_vertex;
+    let ie: fn(&ConflictCounts) -> u32 = |c| c.initial_edge;
+    let sv: fn(&ConflictCounts) -> u32 = |c| c.search_vertex;
+    let se: fn(&ConflictCounts) -> u32 = |c| c.search_edge;
+    for (phase, kind, keys) in [
+        ("initial", "all", vec![iv, ie]),
+        ("initial", "vertex", vec![iv]),
+        ("initial", "edge", vec![ie]),
+        ("search", "all", vec![sv, se]),
+        ("search", "vertex", vec![sv]),
+        ("search", "edge", vec![se]),
+    ] {
+        assert_eq!(
+            heat_counts(&chromium, &page, phase, kind),
+            expected(&keys),
+            "{phase} / {kind}"
+        );
+    }
+    // Spot-check against hand-worked numbers so a wrong `expected` cannot hide a wrong page.
+    assert_eq!(heat_counts(&chromium, &page, "search", "edge"), vec![1, 2]);
+    assert_eq!(
+        heat_counts(&chromium, &page, "initial", "vertex"),
+        vec![3, 1]
+    );
+}
+
+#[test]
+fn the_troublemakers_chart_ranks_machines_by_conflicts() {
+    let Some(chromium) = chromium() else { return };
+    let (_dir, page) = written_report();
+    let dom = dump_dom(&chromium, &page, "t=0");
+    let rows: Vec<(String, u32)> = tags_with(&dom, "g", "troublemaker")
+        .iter()
+        .map(|g| {
+            (
+                attr(g, "data-machine").to_string(),
+                attr(g, "data-total").parse().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        rows,
+        vec![
+            ("EX-01".to_string(), 8),
+            ("TR-02".to_string(), 6),
+            (TRICKY_ID.to_string(), 4)
+        ]
+    );
+    let bars: Vec<u32> = tags_with(&dom, "rect", "data-phase")
+        .iter()
+        .map(|r| attr(r, "data-n").parse().unwrap())
+        .collect();
+    assert_eq!(
+        bars,
+        vec![4, 4, 3, 3, 2, 2],
+        "initial and search bar per machine"
     );
 }
 

@@ -2,16 +2,17 @@
 //!
 //! Reads the IFC, maps every product through the rules, rasterises the grid and writes
 //! `grid.json`, `grid.map`, `mapping.csv` and `grid.png` into DIR, then prints what it
-//! understood: the grid, the blocking choices, roles found, logistic points and warnings.
+//! understood: the grid, the blocking choices, roles found, logistic points and warnings
+//! (`--json`: one object with the grid, the points, the files written and the warnings count).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::Context;
 
-use super::Failure;
+use super::{Failure, progress};
 use crate::ifc::Model;
-use crate::site::{Blocked, ImportOptions, Rules, SiteGrid, write_all};
+use crate::site::{ImportOptions, Rules, SiteGrid, write_all};
 
 /// Arguments of `sitefleet import`.
 #[derive(Debug, clap::Args)]
@@ -27,6 +28,35 @@ pub struct Args {
     /// Directory for grid.json, grid.map, mapping.csv and grid.png (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Print one JSON object (grid, logistic points, files written, warnings) instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What `sitefleet import --json` prints.
+#[derive(Debug, serde::Serialize)]
+struct ImportSummary {
+    model: PathBuf,
+    outputs: Vec<PathBuf>,
+    /// Columns and rows.
+    grid: [usize; 2],
+    cell_size_m: f64,
+    origin: [f64; 2],
+    products: usize,
+    free_cells: usize,
+    /// Blocked cells by reason, e.g. `{"Obstacle": 4}`.
+    blocked: BTreeMap<String, usize>,
+    points: Vec<PointSummary>,
+    warnings: usize,
+}
+
+#[derive(Debug, serde::Serialize)]
+struct PointSummary {
+    name: String,
+    role: String,
+    global_id: String,
+    cells: usize,
+    access: [u32; 2],
 }
 
 /// Runs `sitefleet import`.
@@ -35,7 +65,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         Some(path) => Rules::load(path).map_err(Failure::bad_input)?,
         None => Rules::builtin(),
     };
+    let stage = progress::stage("reading the model");
     let model = Model::open(&args.file).map_err(Failure::bad_input)?;
+    stage.message("rasterising the site grid");
     let options = ImportOptions {
         cell_size: args.cell_size,
         // The map's north in engineering axes: IfcMapConversion rotates the engineering X axis by
@@ -48,9 +80,13 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let grid = SiteGrid::build(model.products(), &rules, &options)
         .with_context(|| format!("cannot build the site grid of {}", args.file.display()))
         .map_err(Failure::bad_input)?;
+    stage.message("writing the grid files");
     let files = write_all(&grid, &rules.source, &args.out).map_err(Failure::internal)?;
+    drop(stage);
 
-    println!(
+    let json = args.json;
+    let say = |line: std::fmt::Arguments<'_>| progress::say(json, line);
+    say(format_args!(
         "{}: {} x {} cells of {} m, origin ({:.2}, {:.2}), {} products",
         args.file.display(),
         grid.width,
@@ -59,25 +95,25 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         grid.origin[0],
         grid.origin[1],
         grid.mapping.len()
-    );
-    println!(
+    ));
+    say(format_args!(
         "blocking: an obstacle blocks a cell it covers by >= {:.0} %; a fence blocks every cell its outline crosses (supercover), except where a gate overlaps",
         grid.obstacle_cover * 100.0
-    );
-    let mut reasons: BTreeMap<Blocked, usize> = BTreeMap::new();
+    ));
+    let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
     for b in grid.layers.blocked.iter().flatten() {
-        *reasons.entry(*b).or_default() += 1;
+        *reasons.entry(format!("{b:?}")).or_default() += 1;
     }
     let n_free = grid.layers.blocked.iter().filter(|b| b.is_none()).count();
-    let reasons: Vec<String> = reasons.iter().map(|(r, n)| format!("{n} {r:?}")).collect();
-    println!(
+    let listed: Vec<String> = reasons.iter().map(|(r, n)| format!("{n} {r}")).collect();
+    say(format_args!(
         "cells: {n_free} free; blocked: {}",
-        if reasons.is_empty() {
+        if listed.is_empty() {
             "none".to_string()
         } else {
-            reasons.join(", ")
+            listed.join(", ")
         }
-    );
+    ));
     let mut roles: BTreeMap<String, usize> = BTreeMap::new();
     for m in &grid.mapping {
         *roles
@@ -88,9 +124,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             .or_default() += 1;
     }
     let roles: Vec<String> = roles.iter().map(|(r, n)| format!("{r} {n}")).collect();
-    println!("roles: {}", roles.join(", "));
+    say(format_args!("roles: {}", roles.join(", ")));
     for p in &grid.points {
-        println!(
+        say(format_args!(
             "  {:<9} {:<32} {}  {} cells, access ({}, {})",
             p.role.to_string(),
             p.name,
@@ -98,24 +134,50 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             p.cells.len(),
             p.access[0],
             p.access[1]
-        );
+        ));
     }
     for o in &grid.danger_objects {
-        println!(
+        say(format_args!(
             "  danger    {:<32} C_o {} radius {} m",
             o.name, o.intensity, o.radius
-        );
+        ));
     }
-    for w in model
+    let warnings: Vec<String> = model
         .warnings()
         .iter()
         .map(ToString::to_string)
         .chain(grid.warnings.iter().cloned())
-    {
-        eprintln!("warning: {w}");
+        .collect();
+    for w in &warnings {
+        progress::warn(w);
     }
-    for f in files {
-        println!("wrote {}", f.display());
+    for f in &files {
+        say(format_args!("wrote {}", f.display()));
+    }
+    if json {
+        let summary = ImportSummary {
+            model: args.file.clone(),
+            outputs: files,
+            grid: [grid.width, grid.height],
+            cell_size_m: grid.cell_size,
+            origin: grid.origin,
+            products: grid.mapping.len(),
+            free_cells: n_free,
+            blocked: reasons,
+            points: grid
+                .points
+                .iter()
+                .map(|p| PointSummary {
+                    name: p.name.clone(),
+                    role: p.role.to_string(),
+                    global_id: p.global_id.clone(),
+                    cells: p.cells.len(),
+                    access: p.access,
+                })
+                .collect(),
+            warnings: warnings.len(),
+        };
+        progress::print_json(&summary).map_err(Failure::internal)?;
     }
     Ok(())
 }

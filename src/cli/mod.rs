@@ -12,17 +12,31 @@ mod bench;
 mod import;
 mod inspect;
 mod mapf;
+mod progress;
 mod run;
 mod validate;
 
 /// `sitefleet`: plans construction-site machine fleets from IFC models.
 #[derive(Debug, Parser)]
-#[command(name = "sitefleet", version, about, long_about = None)]
+#[command(name = "sitefleet", version, about, long_about = None, after_help = EXIT_CODES)]
 pub struct Cli {
+    /// Say more: search statistics, every warning, each stage's time (on stderr).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
+    /// Print errors only (and the JSON object of `--json`).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
     /// The stage to run.
     #[command(subcommand)]
     pub command: Command,
 }
+
+/// The exit codes, as `--help` shows them (README.md repeats them).
+const EXIT_CODES: &str = "Exit codes:
+  0  ok
+  1  planning incomplete within the deadline (--deadline)
+  2  bad input: a model, fleet, rules or instance file that cannot be read or used; bad arguments
+  3  internal error: an output that cannot be written, or a bug";
 
 /// One stage of the pipeline, runnable on its own.
 #[derive(Debug, Subcommand)]
@@ -70,6 +84,7 @@ impl Failure {
 
 /// Runs the parsed command line and returns the process exit code; errors are printed to stderr.
 pub fn run(cli: Cli) -> ExitCode {
+    progress::set_verbosity(cli.verbose, cli.quiet);
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
         Command::Mapf(args) => mapf::run(&args),

@@ -14,7 +14,7 @@ use anyhow::{Context, anyhow};
 use time::PrimitiveDateTime;
 use time::format_description::well_known::Rfc3339;
 
-use super::Failure;
+use super::{Failure, progress};
 use crate::export::bcf::{self, BcfDocument, BcfVersion, ModelReference, Rect, Topic};
 use crate::export::ifc::{
     LogisticUse, MachineRun, PlanFacts, Schedule, TargetModel, Trip, write_back,
@@ -57,6 +57,9 @@ pub struct Args {
     /// BCF version of suggestions.bcfzip: 2.1 or 3.0.
     #[arg(long, value_name = "VERSION", default_value = "2.1")]
     pub bcf: BcfVersion,
+    /// Print one JSON object (outputs, machines, sum of costs, makespan, solver…) instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Runs `sitefleet run`.
@@ -71,7 +74,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         Some(path) => Rules::load(path).map_err(Failure::bad_input)?,
         None => Rules::builtin(),
     };
+    let stage = progress::stage("reading the model");
     let model = Model::open(&model_path).map_err(Failure::bad_input)?;
+    stage.message("rasterising the site grid");
     let options = ImportOptions {
         cell_size: args.cell_size,
         true_north_deg: None,
@@ -79,10 +84,21 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let grid = SiteGrid::build(model.products(), &rules, &options)
         .with_context(|| format!("cannot build the site grid of {}", model_path.display()))
         .map_err(Failure::bad_input)?;
+    drop(stage);
+    let warnings: Vec<String> = model
+        .warnings()
+        .iter()
+        .map(ToString::to_string)
+        .chain(grid.warnings.iter().cloned())
+        .collect();
+    for w in &warnings {
+        progress::detail(format_args!("warning: {w}"));
+    }
     let fleet = Fleet::load(&fleet_path).map_err(Failure::bad_input)?;
     let project_start = project_start(&fleet).map_err(Failure::bad_input)?;
     let trips = fleet.resolve(&grid).map_err(Failure::bad_input)?;
     let instance = plan::site_instance(&grid, &fleet, &trips).map_err(Failure::bad_input)?;
+    let stage = progress::stage("planning");
     let started = Instant::now();
     let plan = plan_within(&instance, args).map_err(|error| match error {
         error @ PlanError::Halted { .. } => Failure {
@@ -96,16 +112,30 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         error => Failure::bad_input(error),
     })?;
     let planning_s = started.elapsed().as_secs_f64();
+    drop(stage);
+    let stats = &plan.stats;
+    progress::detail(format_args!(
+        "search: {} CT nodes expanded, {} generated; {} low-level searches, {} expansions; {} initial conflicts, {} split on",
+        stats.nodes_expanded,
+        stats.nodes_generated,
+        stats.low_level_calls,
+        stats.low_level_expansions,
+        stats.initial_conflicts.total(),
+        stats.resolved_conflicts.total()
+    ));
 
+    let stage = progress::stage("writing the outputs");
     let out = &args.out;
-    site::write_all(&grid, &rules.source, out).map_err(Failure::internal)?;
+    let mut written = site::write_all(&grid, &rules.source, out).map_err(Failure::internal)?;
     let machines = timetables(&grid, &fleet, &trips, &plan);
-    timetable::write_timetables(out, &machines, grid.cell_size, project_start)
-        .map_err(Failure::internal)?;
-
     let stem = model_path
         .file_stem()
         .map_or("model".into(), |s| s.to_string_lossy().into_owned());
+    let title = format!("{stem}: sitefleet machine plan");
+    written.extend(
+        timetable::write_timetables(out, &machines, grid.cell_size, project_start, &title)
+            .map_err(Failure::internal)?,
+    );
     let ifc_out = out.join(format!("{stem}.sitefleet.ifc"));
     let facts = PlanFacts {
         cell_size_m: grid.cell_size,
@@ -128,37 +158,116 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     );
     let target = target_model(&model).map_err(Failure::bad_input)?;
     write_back(&ifc_out, &target, &schedule).map_err(Failure::internal)?;
+    written.push(ifc_out);
 
     let bcf_path = out.join("suggestions.bcfzip");
     let document = summary_document(&model, &model_path, &grid, &plan, planning_s)
         .map_err(Failure::bad_input)?;
     bcf::write_bcf(&bcf_path, &document, args.bcf).map_err(Failure::internal)?;
+    written.push(bcf_path);
 
     let data = report_data(&stem, &grid, &machines, &plan, project_start, planning_s);
-    report::write_report(&out.join("report.html"), &data).map_err(Failure::internal)?;
+    let report_path = out.join("report.html");
+    report::write_report(&report_path, &data).map_err(Failure::internal)?;
+    written.push(report_path);
+    drop(stage);
 
-    println!(
-        "{}: {} machines planned on {} x {} cells of {} m; sum of costs {}, makespan {} steps, {} in {:.3} s",
-        model_path.display(),
-        plan.paths.len(),
-        grid.width,
-        grid.height,
-        grid.cell_size,
-        facts_cost(&plan, &grid),
-        plan.makespan,
-        if plan.is_optimal {
-            "optimal"
-        } else {
-            "bounded suboptimal"
-        },
-        planning_s
+    // Machines of the fleet the plan has no path for (none until a planner holds some back).
+    let held_back: Vec<String> = trips
+        .iter()
+        .skip(plan.paths.len())
+        .map(|t| fleet.machines[t.machine].id.clone())
+        .collect();
+    let summary = RunSummary {
+        model: model_path.clone(),
+        fleet: fleet_path,
+        out: out.clone(),
+        outputs: written,
+        grid: [grid.width, grid.height],
+        cell_size_m: grid.cell_size,
+        machines: plan.paths.len(),
+        held_back,
+        sum_of_costs: plan.soc as f64 / f64::from(grid.cost_scale),
+        lower_bound: plan.lower_bound as f64 / f64::from(grid.cost_scale),
+        makespan_steps: plan.makespan,
+        solver: solver_name(&plan),
+        optimal: plan.is_optimal,
+        planning_s,
+        initial_conflicts: plan.stats.initial_conflicts.total(),
+        warnings: warnings.len(),
+    };
+    if args.json {
+        progress::print_json(&summary).map_err(Failure::internal)?;
+    }
+    progress::say(
+        args.json,
+        format_args!(
+            "{}: {} machines planned on {} x {} cells of {} m; sum of costs {}, makespan {} steps, {} in {:.3} s",
+            model_path.display(),
+            plan.paths.len(),
+            grid.width,
+            grid.height,
+            grid.cell_size,
+            facts_cost(&plan, &grid),
+            plan.makespan,
+            if plan.is_optimal {
+                "optimal"
+            } else {
+                "bounded suboptimal"
+            },
+            planning_s
+        ),
     );
-    println!(
-        "wrote {}: report.html, suggestions.bcfzip (BCF {}), {stem}.sitefleet.ifc, schedule.csv, schedule.json, grid.json, grid.map, mapping.csv, grid.png",
-        out.display(),
-        args.bcf.id()
+    let names: Vec<String> = summary
+        .outputs
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    progress::say(
+        args.json,
+        format_args!(
+            "wrote {} (BCF {}): {}",
+            out.display(),
+            args.bcf.id(),
+            names.join(", ")
+        ),
     );
+    if !warnings.is_empty() {
+        progress::say(
+            args.json,
+            format_args!(
+                "{} warnings about the model (-v lists them)",
+                warnings.len()
+            ),
+        );
+    }
     Ok(())
+}
+
+/// What `sitefleet run --json` prints: one object, its fields documented in README.md.
+#[derive(Debug, serde::Serialize)]
+struct RunSummary {
+    model: PathBuf,
+    fleet: PathBuf,
+    out: PathBuf,
+    /// Every file written, in the order written.
+    outputs: Vec<PathBuf>,
+    /// Columns and rows.
+    grid: [usize; 2],
+    cell_size_m: f64,
+    /// Machines with a planned path.
+    machines: usize,
+    /// Ids of the fleet's machines left without a path.
+    held_back: Vec<String>,
+    sum_of_costs: f64,
+    lower_bound: f64,
+    makespan_steps: usize,
+    solver: String,
+    optimal: bool,
+    planning_s: f64,
+    initial_conflicts: u64,
+    /// Warnings about the model and the grid (`-v` prints them).
+    warnings: usize,
 }
 
 /// The suboptimality bound tried when optimal search does not finish in its share of the deadline.
@@ -503,6 +612,57 @@ fn summary_document(
     })
 }
 
+/// The heat map and troublemaker counts: the root's conflicts as "initial", the ones the search
+/// split on as "search". A target conflict (a machine driving through one parked at its goal)
+/// is two machines in one cell, so it counts as a vertex conflict.
+fn conflict_view(stats: &plan::Stats, machines: &[MachineTimetable]) -> report::ConflictView {
+    use crate::export::report::{CellConflicts, ConflictCounts, MachineConflicts};
+    let mut cells: std::collections::BTreeMap<[u32; 2], ConflictCounts> = Default::default();
+    // (initial, search) per machine, in fleet order.
+    let mut per_machine = vec![(0u32, 0u32); machines.len()];
+    let count = |n: u64| u32::try_from(n).unwrap_or(u32::MAX);
+    for (tally, initial) in [
+        (&stats.initial_conflicts, true),
+        (&stats.resolved_conflicts, false),
+    ] {
+        for (cell, c) in &tally.by_cell {
+            let here = cells.entry([cell.x, cell.y]).or_default();
+            let (vertex, edge) = if initial {
+                (&mut here.initial_vertex, &mut here.initial_edge)
+            } else {
+                (&mut here.search_vertex, &mut here.search_edge)
+            };
+            *vertex += count(c.vertex + c.target);
+            *edge += count(c.edge);
+        }
+        for (agent, &n) in tally.by_agent.iter().enumerate() {
+            if let Some(counts) = per_machine.get_mut(agent) {
+                let phase = if initial {
+                    &mut counts.0
+                } else {
+                    &mut counts.1
+                };
+                *phase += count(n);
+            }
+        }
+    }
+    report::ConflictView {
+        cells: cells
+            .into_iter()
+            .map(|(cell, counts)| CellConflicts { cell, counts })
+            .collect(),
+        machines: machines
+            .iter()
+            .zip(per_machine)
+            .map(|(m, (initial, search))| MachineConflicts {
+                machine: m.id.clone(),
+                initial,
+                search,
+            })
+            .collect(),
+    }
+}
+
 /// The report's input: the grid, the points, the animated paths, conflicts and KPIs.
 fn report_data(
     stem: &str,
@@ -512,7 +672,7 @@ fn report_data(
     project_start: PrimitiveDateTime,
     planning_s: f64,
 ) -> ReportData {
-    use crate::export::report::{ConflictView, GridView, Layer, MachineView, PointView};
+    use crate::export::report::{GridView, Layer, MachineView, PointView};
     let layers = &grid.layers;
     let layer = |name: &str, unit: &str, values: &[f64]| Layer {
         name: name.into(),
@@ -558,10 +718,7 @@ fn report_data(
             })
             .collect(),
         project_start: start,
-        conflicts: ConflictView {
-            cells: Vec::new(),
-            machines: Vec::new(),
-        },
+        conflicts: conflict_view(&plan.stats, machines),
         suggestions: Vec::new(),
         kpis: machines
             .iter()

@@ -1,4 +1,5 @@
-//! Timetables: `schedule.csv` (one row per machine step) and `schedule.json` (steps and KPIs).
+//! Timetables: `schedule.csv` (one row per machine step), `schedule.json` (steps and KPIs) and
+//! `schedule.xml` (MS Project XML, one task per trip: see [`msproject`]).
 //!
 //! A machine's path is one cell per plan step; step `t` happens at
 //! `project_start + t × step_seconds`, where `step_seconds` = cell size ÷ machine speed (10 m at
@@ -7,12 +8,14 @@
 //! waiting time (wait steps before arrival × step time), cost, arrival time.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use time::PrimitiveDateTime;
 
 use super::{ExportError, write_atomic};
+
+pub mod msproject;
 
 /// One machine's planned movement.
 #[derive(Clone, Debug)]
@@ -72,7 +75,8 @@ pub fn kpi(
     }
 }
 
-/// Writes `schedule.csv` and `schedule.json` into `dir`, atomically each.
+/// Writes `schedule.csv`, `schedule.json` and `schedule.xml` (MS Project, named `title`) into
+/// `dir`, atomically each, and returns their paths.
 ///
 /// # Errors
 /// [`ExportError::Invalid`] when a machine's positions do not match its cells or its step time is
@@ -82,7 +86,8 @@ pub fn write_timetables(
     machines: &[MachineTimetable],
     cell_size_m: f64,
     project_start: PrimitiveDateTime,
-) -> Result<(), ExportError> {
+    title: &str,
+) -> Result<Vec<PathBuf>, ExportError> {
     let csv_path = dir.join("schedule.csv");
     for m in machines {
         let reason = if m.cells.len() != m.positions.len() {
@@ -110,7 +115,11 @@ pub fn write_timetables(
     write_atomic(&csv_path, csv(machines, project_start).as_bytes())?;
     let json_path = dir.join("schedule.json");
     let text = json(machines, cell_size_m, project_start);
-    write_atomic(&json_path, text.as_bytes())
+    write_atomic(&json_path, text.as_bytes())?;
+    let xml_path = dir.join("schedule.xml");
+    let text = msproject::document(machines, project_start, title);
+    write_atomic(&xml_path, text.as_bytes())?;
+    Ok(vec![csv_path, json_path, xml_path])
 }
 
 /// What a row says the machine did at its step.
@@ -303,14 +312,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut bad = machine();
         bad.positions.pop();
-        let err = write_timetables(dir.path(), &[bad], 10.0, START)
+        let err = write_timetables(dir.path(), &[bad], 10.0, START, "t")
             .unwrap_err()
             .to_string();
         assert!(err.contains("4 cells but 3 positions"), "{err}");
         assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none());
-        write_timetables(dir.path(), &[machine()], 10.0, START).unwrap();
-        assert!(
-            dir.path().join("schedule.csv").exists() && dir.path().join("schedule.json").exists()
-        );
+        let written = write_timetables(dir.path(), &[machine()], 10.0, START, "t").unwrap();
+        assert_eq!(written.len(), 3);
+        assert!(written.iter().all(|p| p.exists()), "{written:?}");
     }
 }

@@ -4,8 +4,8 @@
 //! [`Fleet::parse`] checks the file on its own (unique non-empty ids, speed > 0, priority ≥ 1,
 //! well-formed times, no unknown keys); [`Fleet::resolve`] finds each `from` / `to` among the
 //! grid's logistic points (by GlobalId, else by name, case-insensitive) and hands machines
-//! that share a point distinct cells (see [`SiteGrid::cells_for`]). Every error names the
-//! fleet file's line.
+//! that share a point distinct cells (see [`SiteGrid::cells_for`]) and checks that blocked
+//! cells do not cut any goal off from its start. Every error names the fleet file's line.
 
 use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -300,8 +300,9 @@ impl Fleet {
     /// machines, and so are goal cells.
     ///
     /// # Errors
-    /// [`SiteError::Fleet`] naming the line of an unknown point (listing the known ones) or of
-    /// the first machine that no free cell is left for.
+    /// [`SiteError::Fleet`] naming the line of an unknown point (listing the known ones), of
+    /// the first machine that no free cell is left for, or of the `to` of a machine whose goal
+    /// blocked cells cut off from its start.
     pub fn resolve(&self, grid: &SiteGrid) -> Result<Vec<Trip>, SiteError> {
         let err = |line: usize, message: String| SiteError::Fleet {
             path: self.path.clone(),
@@ -378,6 +379,7 @@ impl Fleet {
         };
         let starts = allocate(&|e| e.0, &|m| m.from_line)?;
         let goals = allocate(&|e| e.1, &|m| m.to_line)?;
+        self.check_connected(grid, &ends, &starts, &goals)?;
         Ok(ends
             .iter()
             .enumerate()
@@ -389,6 +391,52 @@ impl Fleet {
                 goal: goals[k],
             })
             .collect())
+    }
+}
+
+impl Fleet {
+    /// Checks that every machine's goal lies in the same free area as its start: one flood per
+    /// area that holds a start, so a site in one piece costs one pass over the grid.
+    fn check_connected(
+        &self,
+        grid: &SiteGrid,
+        ends: &[(usize, usize)],
+        starts: &[[u32; 2]],
+        goals: &[[u32; 2]],
+    ) -> Result<(), SiteError> {
+        let index = |c: [u32; 2]| c[1] as usize * grid.width + c[0] as usize;
+        let mut checked = vec![false; starts.len()];
+        for k in 0..starts.len() {
+            if checked[k] {
+                continue;
+            }
+            let area = super::logistics::flood(grid, &[index(starts[k])]);
+            for j in k..starts.len() {
+                if checked[j] || !area[index(starts[j])] {
+                    continue;
+                }
+                checked[j] = true;
+                if !area[index(goals[j])] {
+                    let m = &self.machines[j];
+                    let (from, to) = (&grid.points[ends[j].0], &grid.points[ends[j].1]);
+                    return Err(SiteError::Fleet {
+                        path: self.path.clone(),
+                        line: m.to_line,
+                        message: format!(
+                            "machine '{}': goal '{}' (cell ({}, {})) cannot be reached from its start '{}' (cell ({}, {})): blocked cells separate them",
+                            m.id,
+                            to.name,
+                            goals[j][0],
+                            goals[j][1],
+                            from.name,
+                            starts[j][0],
+                            starts[j][1]
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -521,6 +569,49 @@ to = "CRANE1"
                 assert!(message.contains("'Loading Zone A' (LOADA)"), "{message}");
             }
             other => panic!("expected an unknown point error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_goal_cut_off_from_its_start_names_the_to_line() {
+        let fleet = parse(FLEET).unwrap();
+        let mut grid =
+            SiteGrid::build(&open_site(), &Rules::builtin(), &ImportOptions::default()).unwrap();
+        // Without gates every free cell counts as reachable, so only the connectivity check
+        // can see that the crane's area is walled in.
+        for p in &mut grid.points {
+            p.role = crate::site::Role::Store;
+        }
+        let crane = grid.point("CRANE1").unwrap().clone();
+        let mut inside: HashSet<[u32; 2]> = crane.cells.iter().copied().collect();
+        inside.insert(crane.access);
+        for &[i, j] in &inside {
+            let around = [
+                [i.wrapping_sub(1), j],
+                [i + 1, j],
+                [i, j.wrapping_sub(1)],
+                [i, j + 1],
+            ];
+            for [x, y] in around {
+                if (x as usize) < grid.width
+                    && (y as usize) < grid.height
+                    && !inside.contains(&[x, y])
+                {
+                    let c = grid.index(x as usize, y as usize);
+                    grid.layers.blocked[c] = Some(crate::site::Blocked::Obstacle);
+                }
+            }
+        }
+        match fleet.resolve(&grid) {
+            Err(SiteError::Fleet { line, message, .. }) => {
+                assert_eq!(line, 28, "{message}");
+                assert!(
+                    message.contains("machine 'DT-02': goal '")
+                        && message.contains("cannot be reached from its start"),
+                    "{message}"
+                );
+            }
+            other => panic!("expected an unreachable goal error, got {other:?}"),
         }
     }
 

@@ -164,7 +164,7 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// Free cells reachable from `seeds` by 4-connected moves.
-fn flood(grid: &SiteGrid, seeds: &[usize]) -> Vec<bool> {
+pub(super) fn flood(grid: &SiteGrid, seeds: &[usize]) -> Vec<bool> {
     let mut seen = vec![false; grid.width * grid.height];
     let mut queue: VecDeque<usize> = VecDeque::new();
     for &s in seeds {

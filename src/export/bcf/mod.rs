@@ -14,7 +14,7 @@ mod camera;
 mod guid;
 mod markup;
 mod visinfo;
-mod xml;
+pub(crate) mod xml;
 
 use std::io::{Cursor, Write};
 use std::path::Path;

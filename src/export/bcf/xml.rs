@@ -4,14 +4,14 @@
 //! the tests compare text directly.
 
 /// Builds one XML document. Tags are closed in the reverse order they were opened.
-pub(super) struct Xml {
+pub(crate) struct Xml {
     out: String,
     open: Vec<&'static str>,
 }
 
 impl Xml {
     /// Starts a document with the UTF-8 declaration.
-    pub(super) fn new() -> Xml {
+    pub(crate) fn new() -> Xml {
         Xml {
             out: String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"),
             open: Vec::new(),
@@ -19,7 +19,7 @@ impl Xml {
     }
 
     /// Opens `<tag attr="value" …>`; attributes whose value is `None` are left out.
-    pub(super) fn open(&mut self, tag: &'static str, attrs: &[(&str, Option<&str>)]) -> &mut Xml {
+    pub(crate) fn open(&mut self, tag: &'static str, attrs: &[(&str, Option<&str>)]) -> &mut Xml {
         self.start_tag(tag, attrs);
         self.out.push_str(">\n");
         self.open.push(tag);
@@ -27,7 +27,7 @@ impl Xml {
     }
 
     /// Closes the most recently opened tag.
-    pub(super) fn close(&mut self) -> &mut Xml {
+    pub(crate) fn close(&mut self) -> &mut Xml {
         // Only our own builders call this, always paired with `open`.
         let tag = self.open.pop().expect("close() without a matching open()");
         self.indent();
@@ -38,7 +38,7 @@ impl Xml {
     }
 
     /// Writes `<tag>text</tag>`.
-    pub(super) fn leaf(&mut self, tag: &'static str, text: &str) -> &mut Xml {
+    pub(crate) fn leaf(&mut self, tag: &'static str, text: &str) -> &mut Xml {
         self.start_tag(tag, &[]);
         self.out.push('>');
         push_escaped(&mut self.out, text, false);
@@ -49,19 +49,19 @@ impl Xml {
     }
 
     /// Writes `<tag>number</tag>` for a finite double, in the shortest form that round-trips.
-    pub(super) fn number(&mut self, tag: &'static str, value: f64) -> &mut Xml {
+    pub(crate) fn number(&mut self, tag: &'static str, value: f64) -> &mut Xml {
         self.leaf(tag, &format_double(value))
     }
 
     /// Writes `<tag attr="value" … />`.
-    pub(super) fn empty(&mut self, tag: &'static str, attrs: &[(&str, Option<&str>)]) -> &mut Xml {
+    pub(crate) fn empty(&mut self, tag: &'static str, attrs: &[(&str, Option<&str>)]) -> &mut Xml {
         self.start_tag(tag, attrs);
         self.out.push_str("/>\n");
         self
     }
 
     /// Returns the finished document.
-    pub(super) fn finish(self) -> String {
+    pub(crate) fn finish(self) -> String {
         debug_assert!(self.open.is_empty(), "unclosed tags: {:?}", self.open);
         self.out
     }

@@ -106,13 +106,16 @@ pub struct CellConflicts {
     pub counts: ConflictCounts,
 }
 
-/// The conflicts one machine took part in.
+/// The conflicts one machine took part in, by phase (the planner counts them per pair of
+/// machines, without the type, so the per-machine figures carry no vertex/edge split).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MachineConflicts {
     /// The machine's id, as in [`MachineView::id`].
     pub machine: String,
-    /// How many conflicts of each kind.
-    pub counts: ConflictCounts,
+    /// Conflicts among the initial, independently planned paths.
+    pub initial: u32,
+    /// Conflicts the search split on while resolving them.
+    pub search: u32,
 }
 
 /// Conflict counts split by phase (the independent initial paths, or the whole search) and by

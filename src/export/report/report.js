@@ -16,12 +16,7 @@
     other: ['#f7fcfd', '#e0ecf4', '#bfd3e6', '#9ebcda', '#8c96c6', '#8c6bb1', '#88419d', '#810f7c', '#4d004b'],
     heat: ['#ffffcc', '#ffeda0', '#fed976', '#feb24c', '#fd8d3c', '#fc4e2a', '#e31a1c', '#bd0026', '#800026']
   };
-  var CONFLICT_KINDS = [
-    { key: 'initial_vertex', label: 'Initial · vertex', colour: '#0072b2' },
-    { key: 'initial_edge', label: 'Initial · edge', colour: '#56b4e9' },
-    { key: 'search_vertex', label: 'Search · vertex', colour: '#d55e00' },
-    { key: 'search_edge', label: 'Search · edge', colour: '#e69f00' }
-  ];
+  var CONFLICT_KEYS = ['initial_vertex', 'initial_edge', 'search_vertex', 'search_edge'];
 
   // ---- helpers -----------------------------------------------------------------------------
   function $(id) { return document.getElementById(id); }
@@ -447,7 +442,7 @@
 
   // ---- conflicts -------------------------------------------------------------------------
   function conflictTotal(counts, phase, type) {
-    var keys = CONFLICT_KINDS.map(function (k) { return k.key; }).filter(function (key) {
+    var keys = CONFLICT_KEYS.filter(function (key) {
       return (phase === 'all' || key.indexOf(phase) === 0) && (type === 'all' || key.slice(-type.length) === type);
     });
     return keys.reduce(function (acc, key) { return acc + (counts[key] || 0); }, 0);
@@ -502,18 +497,33 @@
   document.querySelectorAll('input[name="heat-phase"], input[name="heat-type"]').forEach(function (input) {
     input.addEventListener('change', renderHeat);
   });
+  // `#heat=search&conflict=edge` opens the heat map on that phase and type (tests use it).
+  function pickRadio(name, value) {
+    document.querySelectorAll('input[name="' + name + '"]').forEach(function (input) {
+      if (input.value === value) { input.checked = true; }
+    });
+  }
+  (function heatFromLink() {
+    var link = new URLSearchParams(location.hash.replace(/^#/, ''));
+    if (link.get('heat')) { pickRadio('heat-phase', link.get('heat')); }
+    if (link.get('conflict')) { pickRadio('heat-type', link.get('conflict')); }
+  })();
   renderHeat();
 
   (function troublemakers() {
+    var phases = [
+      { key: 'initial', label: 'Initial paths', colour: '#0072b2' },
+      { key: 'search', label: 'During search', colour: '#d55e00' }
+    ];
     var key = $('troublemaker-key');
-    CONFLICT_KINDS.forEach(function (k) {
+    phases.forEach(function (k) {
       var item = html('span', {}, key);
       html('span', { 'class': 'swatch', style: 'background:' + k.colour }, item);
       item.appendChild(document.createTextNode(k.label));
     });
     var chart = $('troublemakers');
     var rows = data.conflicts.machines.map(function (m) {
-      return { id: m.machine, counts: m.counts, total: conflictTotal(m.counts, 'all', 'all') };
+      return { id: m.machine, counts: m, total: (m.initial || 0) + (m.search || 0) };
     }).filter(function (r) { return r.total > 0; }).sort(function (a, b) { return b.total - a.total || (a.id < b.id ? -1 : 1); });
     if (!rows.length) {
       chart.setAttribute('viewBox', '0 0 600 30');
@@ -527,19 +537,20 @@
     shown.forEach(function (r, i) {
       var y = i * rowH + 4, x = left;
       var index = machines.findIndex(function (m) { return m.view.id === r.id; });
-      svg('circle', { cx: 8, cy: y + rowH / 2 - 3, r: 5, fill: index >= 0 ? colourOf(index) : '#999' }, chart);
-      var name = svg('text', { x: 18, y: y + rowH / 2 + 1, 'font-size': 13, fill: '#1d2430' }, chart);
+      var group = svg('g', { 'class': 'troublemaker', 'data-machine': r.id, 'data-total': r.total }, chart);
+      svg('circle', { cx: 8, cy: y + rowH / 2 - 3, r: 5, fill: index >= 0 ? colourOf(index) : '#999' }, group);
+      var name = svg('text', { x: 18, y: y + rowH / 2 + 1, 'font-size': 13, fill: '#1d2430' }, group);
       name.textContent = r.id.length > 14 ? r.id.slice(0, 13) + '…' : r.id;
-      CONFLICT_KINDS.forEach(function (k) {
+      phases.forEach(function (k) {
         var n = r.counts[k.key] || 0;
         if (!n) { return; }
         var w = n / max * (width - left - right);
-        var bar = svg('rect', { x: x, y: y, width: w, height: rowH - 8, fill: k.colour }, chart);
+        var bar = svg('rect', { x: x, y: y, width: w, height: rowH - 8, fill: k.colour, 'data-phase': k.key, 'data-n': n }, group);
         var title = svg('title', {}, bar);
         title.textContent = r.id + ' · ' + k.label + ': ' + n;
         x += w;
       });
-      var total = svg('text', { x: x + 6, y: y + rowH / 2 + 1, 'font-size': 13, 'font-weight': 600, fill: '#1d2430' }, chart);
+      var total = svg('text', { x: x + 6, y: y + rowH / 2 + 1, 'font-size': 13, 'font-weight': 600, fill: '#1d2430' }, group);
       total.textContent = r.total;
     });
     if (rows.length > shown.length) {

@@ -51,10 +51,8 @@ fn small() -> ReportData {
             }],
             machines: vec![MachineConflicts {
                 machine: "TR-02".into(),
-                counts: ConflictCounts {
-                    initial_vertex: 1,
-                    ..ConflictCounts::default()
-                },
+                initial: 1,
+                search: 0,
             }],
         },
         suggestions: vec![SuggestionView {
