@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 
 use super::Failure;
+use crate::plan::realtime::{self, RealtimeOptions};
 use crate::plan::{self, Halt, Options, PlanError, movingai};
 
 /// A MovingAI instance on the command line: `--map M.map --scen S.scen --agents K`.
@@ -41,6 +42,14 @@ pub struct Args {
     /// Give up after this many seconds (exit code 1).
     #[arg(long, value_name = "SEC", default_value_t = 60.0)]
     pub time_limit: f64,
+    /// Real-time mode: answer within SEC seconds (CBS, then the paper's strategies, LaCAM and
+    /// anytime LNS), reporting which machines were held back and why.
+    #[arg(long, value_name = "SEC", conflicts_with = "suboptimality")]
+    pub deadline: Option<f64>,
+    /// Real-time mode: only this strategy (most-conflicts, same-direction,
+    /// independent-regions, lower-cost-first); all four when absent.
+    #[arg(long, requires = "deadline")]
+    pub strategy: Option<realtime::Strategy>,
     /// Write the paths here, one line per agent in scenario order: `x,y x,y …`.
     #[arg(long, value_name = "FILE")]
     pub paths: Option<PathBuf>,
@@ -51,6 +60,9 @@ pub struct Args {
 
 /// Runs `sitefleet mapf`.
 pub fn run(args: &Args) -> Result<(), Failure> {
+    if let Some(seconds) = args.deadline {
+        return run_realtime(args, deadline(seconds)?);
+    }
     let instance = args.instance.read()?;
     let options = options(args.suboptimality, args.time_limit)?;
     let started = Instant::now();
@@ -114,6 +126,91 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
         Err(e @ PlanError::Infeasible) => Err(Failure::bad_input(e)),
         Err(e) => Err(Failure::internal(e)),
+    }
+}
+
+/// `sitefleet mapf --deadline SEC`: the real-time planner; exit code 1 when the answer is
+/// partial (machines sent to midway destinations).
+fn run_realtime(args: &Args, deadline: Duration) -> Result<(), Failure> {
+    let instance = args.instance.read()?;
+    let options = RealtimeOptions {
+        strategy: args.strategy,
+        ..RealtimeOptions::default().with_deadline(deadline)
+    };
+    let started = Instant::now();
+    let answer = realtime::solve(&instance, &options).map_err(|e| match e {
+        e @ PlanError::Infeasible => Failure::bad_input(e),
+        e => Failure::internal(e),
+    })?;
+    let runtime_s = started.elapsed().as_secs_f64();
+    if let Some(path) = &args.paths {
+        write_paths(path, &answer.plan.paths).map_err(Failure::internal)?;
+    }
+    let plan = &answer.plan;
+    if args.json {
+        let report = serde_json::json!({
+            "solved": answer.complete,
+            "soc": plan.soc,
+            "lower_bound": plan.lower_bound,
+            "is_optimal": plan.is_optimal,
+            "makespan": plan.makespan,
+            "agents": instance.n_agents(),
+            "runtime_s": runtime_s,
+            "deadline_s": deadline.as_secs_f64(),
+            "method": answer.method,
+            "first_solution_s": answer.first_solution_s,
+            "first_soc": answer.first_soc,
+            "iterations": answer.iterations,
+            "improvements": answer.improvements,
+            "held_back": answer.held_back(),
+            "outcomes": answer.outcomes,
+            "stats": plan.stats,
+        });
+        println!("{report}");
+    } else {
+        println!(
+            "{} {} agents within {:.3} s: soc {} (lower bound {}), makespan {}, first plan after {:.3} s (soc {}), {} held back",
+            if answer.complete {
+                "planned"
+            } else {
+                "partly planned"
+            },
+            instance.n_agents(),
+            runtime_s,
+            plan.soc,
+            plan.lower_bound,
+            plan.makespan,
+            answer.first_solution_s,
+            answer.first_soc,
+            answer.held_back()
+        );
+        for (agent, outcome) in instance.agents().iter().zip(&answer.outcomes) {
+            if outcome.outcome != realtime::Outcome::Planned {
+                println!("  {}: {}", agent.name, outcome.reason);
+            }
+        }
+    }
+    if answer.complete {
+        Ok(())
+    } else {
+        Err(Failure {
+            code: 1,
+            error: anyhow::anyhow!(
+                "no complete plan within {} s: machines sent to midway destinations",
+                deadline.as_secs_f64()
+            ),
+        })
+    }
+}
+
+/// A deadline from the command line: a positive, finite number of seconds.
+pub(super) fn deadline(seconds: f64) -> Result<Duration, Failure> {
+    if seconds.is_finite() && seconds > 0.0 && seconds < 1e9 {
+        Ok(Duration::from_secs_f64(seconds))
+    } else {
+        Err(Failure::bad_input(anyhow::anyhow!(
+            "--deadline must be a positive number of seconds, found {seconds}"
+        )))
     }
 }
 

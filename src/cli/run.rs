@@ -22,6 +22,7 @@ use crate::export::ifc::{
 use crate::export::report::{self, ReportData};
 use crate::export::timetable::{self, MachineTimetable};
 use crate::ifc::{EntityId, Model};
+use crate::plan::realtime::{self, RealtimeOptions};
 use crate::plan::{self, Halt, Instance, Options, PlanError};
 use crate::site::{self, Fleet, ImportOptions, Rules, SiteGrid};
 
@@ -84,11 +85,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let trips = fleet.resolve(&grid).map_err(Failure::bad_input)?;
     let instance = plan::site_instance(&grid, &fleet, &trips).map_err(Failure::bad_input)?;
     let started = Instant::now();
-    let plan = plan_within(&instance, args).map_err(|error| match error {
+    let (plan, held_back) = plan_within(&instance, args).map_err(|error| match error {
         error @ PlanError::Halted { .. } => Failure {
             code: 1,
             error: anyhow!(error).context(format!(
-                "no complete plan for {} machines within {} s (the real-time fallback is not built yet)",
+                "no complete plan for {} machines within {} s",
                 instance.n_agents(),
                 args.deadline
             )),
@@ -110,7 +111,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let facts = PlanFacts {
         cell_size_m: grid.cell_size,
         machines_planned: plan.paths.len() as u32,
-        machines_held_back: 0,
+        machines_held_back: held_back.len() as u32,
         sum_of_costs: plan.soc as f64 / f64::from(grid.cost_scale),
         makespan_steps: plan.makespan as u32,
         solver: solver_name(&plan),
@@ -153,6 +154,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         },
         planning_s
     );
+    for (machine, reason) in &held_back {
+        println!("  {}: {reason}", instance.agents()[*machine].name);
+    }
     println!(
         "wrote {}: report.html, suggestions.bcfzip (BCF {}), {stem}.sitefleet.ifc, schedule.csv, schedule.json, grid.json, grid.map, mapping.csv, grid.png",
         out.display(),
@@ -161,31 +165,39 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The suboptimality bound tried when optimal search does not finish in its share of the deadline.
-const FALLBACK_SUBOPTIMALITY: f64 = 1.5;
-
-/// Plans optimally with half the deadline, then bounded-suboptimal (W = 1.5) with the rest;
-/// `--suboptimality W` asks for that bound from the start, with the whole deadline.
-fn plan_within(instance: &Instance, args: &Args) -> Result<plan::Plan, PlanError> {
+/// Plans within `--deadline`: with `--suboptimality W`, bounded CBS for the whole deadline;
+/// otherwise the real-time planner (optimal CBS for a share of the deadline, then the paper's
+/// strategies, LaCAM and anytime LNS), which always answers in time. Returns the plan and the
+/// machines held back at their starts, each with the reason.
+fn plan_within(
+    instance: &Instance,
+    args: &Args,
+) -> Result<(plan::Plan, Vec<(usize, String)>), PlanError> {
     let deadline = Duration::from_secs_f64(args.deadline);
-    let options = |w: Option<f64>, budget: Duration| {
-        let options = Options::default().with_halt(Halt::after(budget));
-        match w {
-            Some(w) => options.with_suboptimality(w),
-            None => options,
-        }
-    };
-    if args.suboptimality.is_some() {
-        return plan::solve(instance, &options(args.suboptimality, deadline));
+    if let Some(w) = args.suboptimality {
+        let options = Options::default()
+            .with_halt(Halt::after(deadline))
+            .with_suboptimality(w);
+        return plan::solve(instance, &options).map(|plan| (plan, Vec::new()));
     }
-    let started = Instant::now();
-    match plan::solve(instance, &options(None, deadline / 2)) {
-        Err(PlanError::Halted { .. }) => {
-            let rest = deadline.saturating_sub(started.elapsed());
-            plan::solve(instance, &options(Some(FALLBACK_SUBOPTIMALITY), rest))
-        }
-        other => other,
+    let answer = realtime::solve(
+        instance,
+        &RealtimeOptions::default().with_deadline(deadline),
+    )?;
+    if !answer.complete {
+        return Err(PlanError::Halted {
+            lower_bound: answer.plan.lower_bound,
+            runtime_s: answer.runtime_s,
+        });
     }
+    let held = answer
+        .outcomes
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.outcome != realtime::Outcome::Planned)
+        .map(|(i, o)| (i, o.reason.clone()))
+        .collect();
+    Ok((answer.plan, held))
 }
 
 /// How the plan was found, for the outputs.
@@ -194,7 +206,7 @@ fn solver_name(plan: &plan::Plan) -> String {
         "CBS, optimal".into()
     } else {
         let bound = plan.soc as f64 / plan.lower_bound.max(1) as f64;
-        format!("focal CBS, within {bound:.3} × the lower bound")
+        format!("within {bound:.3} × the lower bound")
     }
 }
 

@@ -40,6 +40,7 @@ mod instance;
 mod low_level;
 pub mod movingai;
 mod options;
+pub mod realtime;
 mod site;
 mod solution;
 mod validate;

@@ -1,10 +1,12 @@
 //! `sitefleet bench`: benchmarks, one file each. `bench import` measures the IFC importer's
-//! throughput beside IfcOpenShell; `bench mapf` runs the MovingAI benchmark through the planner.
+//! throughput beside IfcOpenShell; `bench mapf` runs the MovingAI benchmark through the planner;
+//! `bench realtime` runs it through the real-time planner with a deadline.
 
 use super::Failure;
 
 mod import;
 mod mapf;
+mod realtime;
 
 /// Arguments of `sitefleet bench`.
 #[derive(Debug, clap::Args)]
@@ -21,6 +23,8 @@ pub enum Which {
     Import(import::ImportArgs),
     /// The MovingAI MAPF benchmark: 6 maps × 2 scenarios × 5 agent counts.
     Mapf(mapf::MapfArgs),
+    /// The real-time planner on the MovingAI set, one deadline per instance.
+    Realtime(realtime::RealtimeArgs),
 }
 
 /// Runs `sitefleet bench`.
@@ -28,5 +32,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     match &args.which {
         Which::Import(args) => import::run(args),
         Which::Mapf(args) => mapf::run(args),
+        Which::Realtime(args) => realtime::run(args),
     }
 }

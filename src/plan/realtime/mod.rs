@@ -1,0 +1,482 @@
+//! Real-time planning: always a conflict-free plan within a deadline, and why each machine got
+//! the plan it got.
+//!
+//! [`solve`] runs a pipeline against one [`RealtimeOptions::deadline`]:
+//! 1. optimal CBS ([`crate::plan::solve`]) for a share of the deadline ([`RealtimeOptions::cbs_share`]);
+//!    when it finishes, that optimal plan is the answer;
+//! 2. otherwise the paper's real-time [`Strategy`]s (Xiang et al. 2021): each orders the
+//!    machines into those that move first and those held back at their starts, and prioritised
+//!    planning plans them in that order (`strategy.rs`, `prioritized.rs`); the cheapest plan wins;
+//! 3. when prioritised planning fails (it is incomplete), LaCAM with PIBT (`lacam.rs`), a
+//!    complete configuration search, finds a plan whenever one exists;
+//! 4. large neighbourhood search (`lns.rs`) improves the plan until the deadline.
+//!
+//! Main types: [`RealtimeOptions`], [`RealtimePlan`] (a [`Plan`] plus an [`AgentOutcome`] per
+//! machine, the [`Method`] and the anytime history), [`Strategy`].
+//!
+//! Invariants: every returned plan is conflict-free; a complete plan passes
+//! [`crate::plan::validate`]; with `deadline: None` the planner never reads the clock and the same
+//! input and options give the same plan (all randomness is seeded by [`RealtimeOptions::seed`]).
+
+mod clock;
+mod lacam;
+mod lns;
+mod prioritized;
+mod rng;
+mod space_time;
+mod strategy;
+
+use std::time::{Duration, Instant};
+
+pub use lns::Improvement;
+
+use super::{Cell, CellId, Halt, Instance, Options, Plan, PlanError, Stats};
+use clock::Clock;
+use rng::Rng;
+use space_time::{SpaceTimeAstar, path_cost};
+
+/// The share of the deadline prioritised planning may use before LaCAM takes over.
+const PRIORITIZED_SHARE: f64 = 0.6;
+
+/// One of the paper's four real-time strategies: which machines move first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Strategy {
+    /// (1) Hold back the machines causing the most conflicts (counted over the initial paths,
+    /// and again after each removal) until the rest have conflict-free paths.
+    MostConflicts,
+    /// (2) The largest group of machines heading the same way moves first.
+    SameDirection,
+    /// (3) One machine drawn at random from each independent sub-region (machines whose initial
+    /// paths share cells) moves first.
+    IndependentRegions,
+    /// (4) The machines with the lower estimated cost (at most the median) move first.
+    LowerCostFirst,
+}
+
+impl Strategy {
+    /// All four, in the paper's order.
+    pub const ALL: [Strategy; 4] = [
+        Strategy::MostConflicts,
+        Strategy::SameDirection,
+        Strategy::IndependentRegions,
+        Strategy::LowerCostFirst,
+    ];
+
+    /// The strategy's name on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::MostConflicts => "most-conflicts",
+            Strategy::SameDirection => "same-direction",
+            Strategy::IndependentRegions => "independent-regions",
+            Strategy::LowerCostFirst => "lower-cost-first",
+        }
+    }
+}
+
+impl std::fmt::Display for Strategy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A strategy name that is none of the four.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "unknown strategy {found:?}: expected most-conflicts, same-direction, independent-regions or lower-cost-first"
+)]
+pub struct UnknownStrategy {
+    /// What was given.
+    pub found: String,
+}
+
+impl std::str::FromStr for Strategy {
+    type Err = UnknownStrategy;
+
+    fn from_str(s: &str) -> Result<Strategy, UnknownStrategy> {
+        Strategy::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| UnknownStrategy {
+                found: s.to_string(),
+            })
+    }
+}
+
+/// How [`solve`] plans.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RealtimeOptions {
+    /// Answer within this long; `None`: no clock at all, only the count budgets below (the
+    /// deterministic mode tests use).
+    pub deadline: Option<Duration>,
+    /// Kept free at the end of the deadline for building the answer.
+    pub margin: Duration,
+    /// The share of the deadline optimal CBS may use before the fallback starts (0 skips it).
+    pub cbs_share: f64,
+    /// A budget of CBS expansions (CT nodes); required for CBS to run without a deadline.
+    pub cbs_max_expansions: Option<u64>,
+    /// The strategy to try; `None` tries all four and keeps the cheapest plan.
+    pub strategy: Option<Strategy>,
+    /// A budget of improvement (LNS) iterations; without a deadline, `None` means none.
+    pub max_iterations: Option<u64>,
+    /// A budget of LaCAM configurations expanded.
+    pub max_lacam_nodes: u64,
+    /// Agents destroyed and replanned per LNS iteration.
+    pub neighbourhood: usize,
+    /// The seed of every random choice.
+    pub seed: u64,
+}
+
+impl Default for RealtimeOptions {
+    /// A 5 s deadline, CBS for 30 % of it, all four strategies, then LNS until the deadline.
+    fn default() -> RealtimeOptions {
+        RealtimeOptions {
+            deadline: Some(Duration::from_secs(5)),
+            margin: Duration::from_millis(40),
+            cbs_share: 0.3,
+            cbs_max_expansions: None,
+            strategy: None,
+            max_iterations: None,
+            max_lacam_nodes: 2_000_000,
+            neighbourhood: 8,
+            seed: 0x5173_f1ee,
+        }
+    }
+}
+
+impl RealtimeOptions {
+    /// The options with a deadline of `seconds`.
+    pub fn with_deadline(mut self, deadline: Duration) -> RealtimeOptions {
+        self.deadline = Some(deadline);
+        self
+    }
+
+    /// Deterministic options without a clock: `cbs_expansions` CT nodes of CBS, then the
+    /// strategies, LaCAM if needed, and `iterations` LNS iterations.
+    pub fn deterministic(cbs_expansions: u64, iterations: u64) -> RealtimeOptions {
+        RealtimeOptions {
+            deadline: None,
+            cbs_max_expansions: Some(cbs_expansions),
+            max_iterations: Some(iterations),
+            ..RealtimeOptions::default()
+        }
+    }
+}
+
+/// Which method produced the first complete plan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Optimal CBS finished in its share of the deadline.
+    Cbs,
+    /// Prioritised planning in the order of a strategy.
+    Prioritized(Strategy),
+    /// LaCAM with PIBT, after prioritised planning failed.
+    Lacam,
+}
+
+/// What happened to one machine.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Outcome {
+    /// Planned together with the others.
+    Planned,
+    /// Held back at its start and planned after the machines that move first.
+    HeldBack {
+        /// Time steps it waits at its start before leaving.
+        waits: usize,
+    },
+    /// Sent to a midway destination instead of its goal (the plan is not complete).
+    Midway {
+        /// Where it stops.
+        cell: Cell,
+    },
+}
+
+/// One machine's outcome and a sentence saying why.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct AgentOutcome {
+    /// What happened.
+    #[serde(flatten)]
+    pub outcome: Outcome,
+    /// Why, for a site coordinator.
+    pub reason: String,
+}
+
+/// A real-time answer: a conflict-free plan, each machine's outcome and how it was found.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct RealtimePlan {
+    /// The plan. When `complete` is false, machines sent midway end there, not at their goals.
+    pub plan: Plan,
+    /// Every machine reaches its goal.
+    pub complete: bool,
+    /// Per machine, in input order.
+    pub outcomes: Vec<AgentOutcome>,
+    /// The method of the first complete plan.
+    pub method: Method,
+    /// Seconds to the first plan.
+    pub first_solution_s: f64,
+    /// The sum of costs of the first plan.
+    pub first_soc: u64,
+    /// LNS iterations run.
+    pub iterations: u64,
+    /// The improvements LNS found, in order.
+    pub improvements: Vec<Improvement>,
+    /// Seconds in total.
+    pub runtime_s: f64,
+}
+
+impl RealtimePlan {
+    /// The machines held back at their starts.
+    pub fn held_back(&self) -> usize {
+        self.outcomes
+            .iter()
+            .filter(|o| matches!(o.outcome, Outcome::HeldBack { .. }))
+            .count()
+    }
+}
+
+/// Plans `instance` within `options.deadline`.
+///
+/// # Errors
+/// [`PlanError::Infeasible`] when the search proves no conflict-free plan exists. When the
+/// deadline comes before any complete plan, the answer is a partial plan (`complete: false`)
+/// that sends the machines short of their goals to midway destinations, not an error.
+pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimePlan, PlanError> {
+    let started = Instant::now();
+    let budget = options.deadline.map(|d| d.saturating_sub(options.margin));
+    let clock = Clock::new(started, budget);
+    let mut lower_bound: u64 = (0..instance.n_agents())
+        .map(|i| instance.single_agent_cost(i))
+        .sum();
+
+    if let Some(found) = run_cbs(instance, options, &clock)? {
+        match found {
+            Ok(plan) => {
+                let soc = plan.soc;
+                return Ok(RealtimePlan {
+                    outcomes: vec![
+                        planned(
+                            "planned optimally by CBS together with every other machine"
+                        );
+                        instance.n_agents()
+                    ],
+                    plan,
+                    complete: true,
+                    method: Method::Cbs,
+                    first_solution_s: clock.elapsed_s(),
+                    first_soc: soc,
+                    iterations: 0,
+                    improvements: Vec::new(),
+                    runtime_s: clock.elapsed_s(),
+                });
+            }
+            Err(bound) => lower_bound = lower_bound.max(bound),
+        }
+    }
+
+    let mut astar = SpaceTimeAstar::default();
+    let mut rng = Rng::new(options.seed);
+    let initial = strategy::independent_paths(instance, &mut astar);
+    let strategies: Vec<Strategy> = match options.strategy {
+        Some(s) => vec![s],
+        None => Strategy::ALL.to_vec(),
+    };
+    let mut best: Option<(u64, Vec<Vec<CellId>>, Strategy, Vec<String>, Vec<bool>)> = None;
+    // Prioritised planning may use 60 % of the time, leaving the rest to LaCAM should it fail;
+    // once one strategy has a plan, the others only start in the first half.
+    let pp_clock = clock.part(PRIORITIZED_SHARE);
+    for strategy in strategies {
+        if best.is_some() && clock.part(0.5).out() {
+            break;
+        }
+        let order = strategy::order(strategy, instance, &initial, &mut rng);
+        if let Some(paths) = prioritized::plan(instance, &order, &mut astar, &pp_clock) {
+            let soc: u64 = paths
+                .iter()
+                .enumerate()
+                .map(|(i, p)| path_cost(instance, i, p))
+                .sum();
+            if best.as_ref().is_none_or(|b| soc < b.0) {
+                let mut held = vec![false; instance.n_agents()];
+                for &a in &order.held {
+                    held[a] = true;
+                }
+                best = Some((soc, paths, strategy, order.reasons, held));
+            }
+        }
+    }
+    let (paths, method, reasons, held) = match best {
+        Some((_, paths, strategy, reasons, held)) => {
+            (paths, Method::Prioritized(strategy), reasons, held)
+        }
+        None => match lacam::search(instance, &clock, options.max_lacam_nodes, &mut rng) {
+            lacam::Outcome::Solved(configs) => {
+                let reasons = vec![
+                    "planned with all others by configuration search (LaCAM): prioritised planning \
+                     found no plan"
+                        .to_string();
+                    instance.n_agents()
+                ];
+                (
+                    lacam::paths(&configs),
+                    Method::Lacam,
+                    reasons,
+                    vec![false; instance.n_agents()],
+                )
+            }
+            lacam::Outcome::Infeasible => return Err(PlanError::Infeasible),
+            lacam::Outcome::Partial(configs) => {
+                return Ok(partial(
+                    instance,
+                    &lacam::paths(&configs),
+                    &clock,
+                    lower_bound,
+                ));
+            }
+        },
+    };
+    let first_solution_s = clock.elapsed_s();
+    let mut search = lns::Lns::new(instance, paths, options.neighbourhood, astar, options.seed);
+    let first_soc = search.soc();
+    let iterations_cap = match (options.deadline, options.max_iterations) {
+        (None, None) => Some(0),
+        (_, cap) => cap,
+    };
+    let (iterations, improvements) = search.run(iterations_cap, &clock);
+    let (expansions, calls) = search.low_level();
+    let (paths, _) = search.into_paths();
+    let outcomes = paths
+        .iter()
+        .enumerate()
+        .map(|(i, path)| {
+            if held[i] {
+                let waits = path.iter().take_while(|&&c| c == path[0]).count() - 1;
+                AgentOutcome {
+                    outcome: Outcome::HeldBack { waits },
+                    reason: format!(
+                        "{}; planned after the machines that move first, it waits {waits} steps at its start",
+                        reasons[i]
+                    ),
+                }
+            } else {
+                planned(&reasons[i])
+            }
+        })
+        .collect();
+    let mut plan = assemble(instance, &paths, lower_bound);
+    plan.stats.low_level_expansions = expansions;
+    plan.stats.low_level_calls = calls;
+    plan.stats.total_s = clock.elapsed_s();
+    Ok(RealtimePlan {
+        plan,
+        complete: true,
+        outcomes,
+        method,
+        first_solution_s,
+        first_soc,
+        iterations,
+        improvements,
+        runtime_s: clock.elapsed_s(),
+    })
+}
+
+fn planned(reason: &str) -> AgentOutcome {
+    AgentOutcome {
+        outcome: Outcome::Planned,
+        reason: reason.to_string(),
+    }
+}
+
+/// Optimal CBS within its share: `None` when skipped, `Some(Ok(plan))` when it finished,
+/// `Some(Err(lower_bound))` when it halted.
+fn run_cbs(
+    instance: &Instance,
+    options: &RealtimeOptions,
+    clock: &Clock,
+) -> Result<Option<Result<Plan, u64>>, PlanError> {
+    let deadline = clock.share(options.cbs_share);
+    if options.cbs_share <= 0.0 || (deadline.is_none() && options.cbs_max_expansions.is_none()) {
+        return Ok(None);
+    }
+    let halt = Halt {
+        deadline,
+        max_expansions: options.cbs_max_expansions,
+    };
+    match super::solve(instance, &Options::default().with_halt(halt)) {
+        Ok(plan) => Ok(Some(Ok(plan))),
+        Err(PlanError::Halted { lower_bound, .. }) => Ok(Some(Err(lower_bound))),
+        Err(e) => Err(e),
+    }
+}
+
+/// A [`Plan`] from cell-id paths.
+fn assemble(instance: &Instance, paths: &[Vec<CellId>], lower_bound: u64) -> Plan {
+    let grid = instance.grid();
+    let costs: Vec<u64> = paths
+        .iter()
+        .enumerate()
+        .map(|(i, p)| path_cost(instance, i, p))
+        .collect();
+    let soc = costs.iter().sum();
+    Plan {
+        paths: paths
+            .iter()
+            .map(|p| p.iter().map(|&c| grid.cell(c)).collect())
+            .collect(),
+        makespan: paths.iter().map(|p| p.len() - 1).max().unwrap_or(0),
+        lower_bound: lower_bound.min(soc),
+        is_optimal: lower_bound >= soc,
+        costs,
+        soc,
+        stats: Stats::default(),
+    }
+}
+
+/// The answer when the deadline came before any complete plan: LaCAM's configuration closest to
+/// the goals, every machine short of its goal sent to where it got to.
+fn partial(
+    instance: &Instance,
+    paths: &[Vec<CellId>],
+    clock: &Clock,
+    lower_bound: u64,
+) -> RealtimePlan {
+    let grid = instance.grid();
+    let outcomes = paths
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let end = p[p.len() - 1];
+            if end == instance.goal(i) {
+                planned("planned by configuration search (LaCAM) before the deadline")
+            } else {
+                AgentOutcome {
+                    outcome: Outcome::Midway {
+                        cell: grid.cell(end),
+                    },
+                    reason: format!(
+                        "sent to the midway destination {}: no complete plan was found before the \
+                         deadline, and this is as close to its goal {} as the search got",
+                        grid.cell(end),
+                        instance.agents()[i].goal
+                    ),
+                }
+            }
+        })
+        .collect();
+    let mut plan = assemble(instance, paths, lower_bound);
+    plan.is_optimal = false;
+    plan.stats.total_s = clock.elapsed_s();
+    let soc = plan.soc;
+    RealtimePlan {
+        plan,
+        complete: false,
+        outcomes,
+        method: Method::Lacam,
+        first_solution_s: clock.elapsed_s(),
+        first_soc: soc,
+        iterations: 0,
+        improvements: Vec::new(),
+        runtime_s: clock.elapsed_s(),
+    }
+}
