@@ -1,11 +1,13 @@
 //! `sitefleet bench`: benchmarks, one file each. `bench import` measures the IFC importer's
 //! throughput beside IfcOpenShell; `bench mapf` runs the MovingAI benchmark through the planner;
-//! `bench replan` times the emergency replans on the shipped samples.
+//! `bench realtime` runs it through the real-time planner with a deadline; `bench replan` times
+//! the emergency replans on the shipped samples.
 
 use super::Failure;
 
 mod import;
 mod mapf;
+mod realtime;
 mod replan;
 
 /// Arguments of `sitefleet bench`.
@@ -25,6 +27,8 @@ pub enum Which {
     Mapf(mapf::MapfArgs),
     /// Delay each machine of the shipped samples in turn and time the replans.
     Replan(replan::ReplanArgs),
+    /// The real-time planner on the MovingAI set, one deadline per instance.
+    Realtime(realtime::RealtimeArgs),
 }
 
 /// Runs `sitefleet bench`.
@@ -33,5 +37,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         Which::Import(args) => import::run(args),
         Which::Mapf(args) => mapf::run(args),
         Which::Replan(args) => replan::run(args),
+        Which::Realtime(args) => realtime::run(args),
     }
 }
