@@ -265,6 +265,23 @@ impl Fleet {
                     }
                 }
             }
+            shifts.sort_by_key(|s| s.start_min);
+            if let Some(w) = shifts.windows(2).find(|w| w[1].start_min < w[0].end_min) {
+                return Err(err(
+                    at,
+                    format!(
+                        "machine '{id}': shifts {:02}:{:02}-{:02}:{:02} and {:02}:{:02}-{:02}:{:02} overlap",
+                        w[0].start_min / 60,
+                        w[0].start_min % 60,
+                        w[0].end_min / 60,
+                        w[0].end_min % 60,
+                        w[1].start_min / 60,
+                        w[1].start_min % 60,
+                        w[1].end_min / 60,
+                        w[1].end_min % 60
+                    ),
+                ));
+            }
             for key in [&m.from, &m.to] {
                 if key.get_ref().trim().is_empty() {
                     return Err(err(
@@ -323,18 +340,32 @@ impl Fleet {
         };
         let find = |key: &str, line: usize| -> Result<usize, SiteError> {
             let by_gid = grid.points.iter().position(|p| p.global_id == key);
-            by_gid
-                .or_else(|| {
-                    grid.points
-                        .iter()
-                        .position(|p| p.name.eq_ignore_ascii_case(key))
-                })
-                .ok_or_else(|| {
-                    err(
-                        line,
-                        format!("unknown logistic point '{key}'; known: {}", known()),
-                    )
-                })
+            if let Some(k) = by_gid {
+                return Ok(k);
+            }
+            let named: Vec<usize> = (0..grid.points.len())
+                .filter(|&k| grid.points[k].name.eq_ignore_ascii_case(key))
+                .collect();
+            if named.len() > 1 {
+                let ids: Vec<&str> = named
+                    .iter()
+                    .map(|&k| grid.points[k].global_id.as_str())
+                    .collect();
+                return Err(err(
+                    line,
+                    format!(
+                        "logistic point name '{key}' matches {} points; name one by GlobalId: {}",
+                        named.len(),
+                        ids.join(", ")
+                    ),
+                ));
+            }
+            named.first().copied().ok_or_else(|| {
+                err(
+                    line,
+                    format!("unknown logistic point '{key}'; known: {}", known()),
+                )
+            })
         };
         let mut ends = Vec::with_capacity(self.machines.len());
         for m in &self.machines {
@@ -551,6 +582,11 @@ to = "CRANE1"
             "{ok}shifts = [{{ start = \"12:00\", end = \"07:00\" }}]\n"
         )));
         assert_eq!(line, 9);
+        let (line, msg) = fleet_err(&m(&format!(
+            "{ok}shifts = [{{ start = \"07:00\", end = \"12:00\" }}, {{ start = \"11:00\", end = \"15:00\" }}]\n"
+        )));
+        assert_eq!(line, 2, "{msg}");
+        assert!(msg.contains("07:00-12:00 and 11:00-15:00 overlap"), "{msg}");
     }
 
     #[test]
@@ -569,6 +605,27 @@ to = "CRANE1"
                 assert!(message.contains("'Loading Zone A' (LOADA)"), "{message}");
             }
             other => panic!("expected an unknown point error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn an_ambiguous_point_name_asks_for_the_global_id() {
+        let fleet = parse(FLEET).unwrap();
+        let mut grid =
+            SiteGrid::build(&open_site(), &Rules::builtin(), &ImportOptions::default()).unwrap();
+        let mut twin = grid.point("CRANE1").unwrap().clone();
+        twin.name = "Parking".into();
+        twin.global_id = "TWIN".into();
+        grid.points.push(twin);
+        match fleet.resolve(&grid) {
+            Err(SiteError::Fleet { line, message, .. }) => {
+                assert_eq!(line, 10, "{message}");
+                assert!(
+                    message.contains("matches 2 points") && message.contains("TWIN"),
+                    "{message}"
+                );
+            }
+            other => panic!("expected an ambiguous name error, got {other:?}"),
         }
     }
 
