@@ -504,6 +504,38 @@ fn the_troublemakers_chart_ranks_machines_by_conflicts() {
 }
 
 #[test]
+fn the_layer_and_show_toggles_follow_the_link() {
+    let Some(chromium) = chromium() else { return };
+    let (_dir, page) = written_report();
+    let image = |dom: &str| tags_with(dom, "image", "data-layer").remove(0);
+    // Roughness by default; any layer by name; none.
+    let dom = dump_dom(&chromium, &page, "t=0");
+    assert_eq!(attr(&image(&dom), "data-layer"), "roughness");
+    for name in ["slope", "safety", "danger"] {
+        let dom = dump_dom(&chromium, &page, &format!("t=0&layer={name}"));
+        let drawn = image(&dom);
+        assert_eq!(attr(&drawn, "data-layer"), name);
+        assert!(!drawn.iter().any(|(n, _)| n == "display"), "{name} shown");
+        assert!(attr(&drawn, "href").starts_with("data:image/png;base64,"));
+    }
+    let dom = dump_dom(&chromium, &page, "t=0&layer=none");
+    assert_eq!(attr(&image(&dom), "display"), "none");
+    // Blocked cells and paths switched off; the points stay.
+    let dom = dump_dom(&chromium, &page, "t=0&hide=blocked,paths");
+    let display = |tag: &str, class: &str| {
+        let found = tags_with(&dom, tag, &format!("class=\"{class}\""));
+        assert_eq!(found.len(), 1, "one {tag}.{class}");
+        found[0]
+            .iter()
+            .find(|(n, _)| n == "display")
+            .map(|(_, v)| v.clone())
+    };
+    assert_eq!(display("path", "blocked").as_deref(), Some("none"));
+    assert_eq!(display("g", "paths").as_deref(), Some("none"));
+    assert_eq!(display("g", "points"), None);
+}
+
+#[test]
 fn a_screenshot_is_saved_as_an_artifact() {
     let Some(chromium) = chromium() else { return };
     let (_dir, page) = written_report();

@@ -65,7 +65,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         Some(path) => Rules::load(path).map_err(Failure::bad_input)?,
         None => Rules::builtin(),
     };
-    let stage = progress::stage("reading the model");
+    let stage = progress::stage("importing the model");
+    stage.message("reading the model");
     let model = Model::open(&args.file).map_err(Failure::bad_input)?;
     stage.message("rasterising the site grid");
     let options = ImportOptions {

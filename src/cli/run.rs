@@ -74,7 +74,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         Some(path) => Rules::load(path).map_err(Failure::bad_input)?,
         None => Rules::builtin(),
     };
-    let stage = progress::stage("reading the model");
+    let stage = progress::stage("importing the model");
+    stage.message("reading the model");
     let model = Model::open(&model_path).map_err(Failure::bad_input)?;
     stage.message("rasterising the site grid");
     let options = ImportOptions {
@@ -232,11 +233,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             names.join(", ")
         ),
     );
-    if !warnings.is_empty() {
+    if !warnings.is_empty() && progress::verbosity() < progress::Verbosity::Verbose {
         progress::say(
             args.json,
             format_args!(
-                "{} warnings about the model (-v lists them)",
+                "{} warning(s) about the model and its grid (-v lists them)",
                 warnings.len()
             ),
         );

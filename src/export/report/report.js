@@ -93,6 +93,8 @@
       pad(d.getUTCHours()) + ':' + pad(d.getUTCMinutes()) + ':' + pad(d.getUTCSeconds());
   }
   function isoText(text) { return (text || '–').replace('T', ' '); }
+  // The page's link fragment, e.g. `#t=5&layer=slope&hide=paths` (see docs/report.md).
+  var LINK = new URLSearchParams(location.hash.replace(/^#/, ''));
   var layerValue = function (layer, x, y) { return layer.values[y * W + x]; };
   var isBlocked = function (x, y) { return !!grid.blocked[y * W + x]; };
   var cellSize = grid.cell_size_m;
@@ -272,6 +274,7 @@
   }
   function showLayer(layer) {
     currentLayer = layer;
+    layerImage.setAttribute('data-layer', layer ? layer.name : 'none');
     if (!layer) { layerImage.setAttribute('display', 'none'); renderLegend(); return; }
     var range = layerRange(layer), ramp = rampFor(layer.name);
     var canvas = document.createElement('canvas');
@@ -312,6 +315,10 @@
     var box = $('layer-choices');
     var options = [null].concat(grid.layers);
     var initial = grid.layers.filter(function (l) { return l.name === 'roughness'; })[0] || grid.layers[0] || null;
+    // `#layer=slope` opens on that layer, `#layer=none` on none.
+    var asked = LINK.get('layer');
+    if (asked === 'none') { initial = null; }
+    grid.layers.forEach(function (l) { if (l.name === asked) { initial = l; } });
     options.forEach(function (layer) {
       var label = html('label', {}, box);
       var input = html('input', { type: 'radio', name: 'layer', value: layer ? layer.name : '' }, label);
@@ -321,8 +328,11 @@
     });
     showLayer(initial);
   })();
+  // `#hide=blocked,paths` opens with those layers switched off (`blocked`, `points`, `paths`).
+  var hidden = (LINK.get('hide') || '').split(',');
   function toggle(id, node) {
     var box = $(id);
+    if (hidden.indexOf(id.replace(/^show-/, '')) >= 0) { box.checked = false; }
     var apply = function () { if (box.checked) { node.removeAttribute('display'); } else { node.setAttribute('display', 'none'); } };
     box.addEventListener('change', apply);
     apply();
@@ -504,9 +514,8 @@
     });
   }
   (function heatFromLink() {
-    var link = new URLSearchParams(location.hash.replace(/^#/, ''));
-    if (link.get('heat')) { pickRadio('heat-phase', link.get('heat')); }
-    if (link.get('conflict')) { pickRadio('heat-type', link.get('conflict')); }
+    if (LINK.get('heat')) { pickRadio('heat-phase', LINK.get('heat')); }
+    if (LINK.get('conflict')) { pickRadio('heat-type', LINK.get('conflict')); }
   })();
   renderHeat();
 
@@ -677,11 +686,10 @@
 
   // ---- start -------------------------------------------------------------------------------
   // `#t=5` opens at step 5; `&steps=3` then advances the animation three times (tests use it).
-  var params = new URLSearchParams(location.hash.replace(/^#/, ''));
-  seek(params.get('t') || 0);
-  for (var n = Math.max(0, Math.min(maxStep, parseInt(params.get('steps') || '0', 10) || 0)); n > 0; n--) { stepForward(); }
+  seek(LINK.get('t') || 0);
+  for (var n = Math.max(0, Math.min(maxStep, parseInt(LINK.get('steps') || '0', 10) || 0)); n > 0; n--) { stepForward(); }
   // `#machine=TR-02` opens with that machine in focus, for links in e-mails and minutes.
-  var focusIndex = machines.findIndex(function (m) { return m.view.id === params.get('machine'); });
+  var focusIndex = machines.findIndex(function (m) { return m.view.id === LINK.get('machine'); });
   if (focusIndex >= 0) { focusMachine(focusIndex); }
   window.sitefleetReport = { seek: seek, stepForward: stepForward, play: play, pause: pause, focusMachine: focusMachine, maxStep: maxStep };
 })();
