@@ -613,57 +613,6 @@ fn summary_document(
     })
 }
 
-/// The heat map and troublemaker counts: the root's conflicts as "initial", the ones the search
-/// split on as "search". A target conflict (a machine driving through one parked at its goal)
-/// is two machines in one cell, so it counts as a vertex conflict.
-fn conflict_view(stats: &plan::Stats, machines: &[MachineTimetable]) -> report::ConflictView {
-    use crate::export::report::{CellConflicts, ConflictCounts, MachineConflicts};
-    let mut cells: std::collections::BTreeMap<[u32; 2], ConflictCounts> = Default::default();
-    // (initial, search) per machine, in fleet order.
-    let mut per_machine = vec![(0u32, 0u32); machines.len()];
-    let count = |n: u64| u32::try_from(n).unwrap_or(u32::MAX);
-    for (tally, initial) in [
-        (&stats.initial_conflicts, true),
-        (&stats.resolved_conflicts, false),
-    ] {
-        for (cell, c) in &tally.by_cell {
-            let here = cells.entry([cell.x, cell.y]).or_default();
-            let (vertex, edge) = if initial {
-                (&mut here.initial_vertex, &mut here.initial_edge)
-            } else {
-                (&mut here.search_vertex, &mut here.search_edge)
-            };
-            *vertex += count(c.vertex + c.target);
-            *edge += count(c.edge);
-        }
-        for (agent, &n) in tally.by_agent.iter().enumerate() {
-            if let Some(counts) = per_machine.get_mut(agent) {
-                let phase = if initial {
-                    &mut counts.0
-                } else {
-                    &mut counts.1
-                };
-                *phase += count(n);
-            }
-        }
-    }
-    report::ConflictView {
-        cells: cells
-            .into_iter()
-            .map(|(cell, counts)| CellConflicts { cell, counts })
-            .collect(),
-        machines: machines
-            .iter()
-            .zip(per_machine)
-            .map(|(m, (initial, search))| MachineConflicts {
-                machine: m.id.clone(),
-                initial,
-                search,
-            })
-            .collect(),
-    }
-}
-
 /// The report's input: the grid, the points, the animated paths, conflicts and KPIs.
 fn report_data(
     stem: &str,
@@ -745,5 +694,56 @@ fn report_data(
                 plan.stats.initial_conflicts.total().to_string(),
             ),
         ],
+    }
+}
+
+/// The heat map and troublemaker counts: the root's conflicts as "initial", the ones the search
+/// split on as "search". A target conflict (a machine driving through one parked at its goal)
+/// is two machines in one cell, so it counts as a vertex conflict.
+fn conflict_view(stats: &plan::Stats, machines: &[MachineTimetable]) -> report::ConflictView {
+    use crate::export::report::{CellConflicts, ConflictCounts, MachineConflicts};
+    let mut cells: std::collections::BTreeMap<[u32; 2], ConflictCounts> = Default::default();
+    // (initial, search) per machine, in fleet order.
+    let mut per_machine = vec![(0u32, 0u32); machines.len()];
+    let count = |n: u64| u32::try_from(n).unwrap_or(u32::MAX);
+    for (tally, initial) in [
+        (&stats.initial_conflicts, true),
+        (&stats.resolved_conflicts, false),
+    ] {
+        for (cell, c) in &tally.by_cell {
+            let here = cells.entry([cell.x, cell.y]).or_default();
+            let (vertex, edge) = if initial {
+                (&mut here.initial_vertex, &mut here.initial_edge)
+            } else {
+                (&mut here.search_vertex, &mut here.search_edge)
+            };
+            *vertex += count(c.vertex + c.target);
+            *edge += count(c.edge);
+        }
+        for (agent, &n) in tally.by_agent.iter().enumerate() {
+            if let Some(counts) = per_machine.get_mut(agent) {
+                let phase = if initial {
+                    &mut counts.0
+                } else {
+                    &mut counts.1
+                };
+                *phase += count(n);
+            }
+        }
+    }
+    report::ConflictView {
+        cells: cells
+            .into_iter()
+            .map(|(cell, counts)| CellConflicts { cell, counts })
+            .collect(),
+        machines: machines
+            .iter()
+            .zip(per_machine)
+            .map(|(m, (initial, search))| MachineConflicts {
+                machine: m.id.clone(),
+                initial,
+                search,
+            })
+            .collect(),
     }
 }
