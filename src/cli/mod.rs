@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod advise;
 mod bench;
 mod import;
 mod inspect;
@@ -37,6 +38,8 @@ pub enum Command {
     Import(import::Args),
     /// Import, plan and export in one go (with no model: a shipped sample).
     Run(run::Args),
+    /// Measure layout changes and machine removals by re-planning; write advice.json, conflicts.json.
+    Advise(advise::Args),
     /// Benchmarks: `bench import FILES…` (IFC throughput), `bench mapf` (the MovingAI set).
     Bench(bench::Args),
 }
@@ -76,6 +79,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Validate(args) => validate::run(&args),
         Command::Import(args) => import::run(&args),
         Command::Run(args) => run::run(&args),
+        Command::Advise(args) => advise::run(&args),
         Command::Bench(args) => bench::run(&args),
     };
     match result {

@@ -1,11 +1,10 @@
 //! `sitefleet run [SITE.ifc --fleet FLEET.toml] [--sample NAME] --out DIR`: the whole pipeline.
 //!
-//! Import (IFC → products → site grid), plan (fleet → CBS), export (grid files, timetables, the
-//! IFC with the plan appended, a BCF summary topic, the HTML report). With no model given it runs
-//! on a sample shipped in `ifc_samples/`, so the README's first command works on a fresh clone.
-//!
-//! Not yet part of the run: the layout and fleet advice (issue 5); until it lands the BCF archive
-//! holds the plan's summary topic only, and `report.html` shows no suggestions.
+//! Import (IFC → products → site grid), plan (fleet → CBS), advise (layout changes and machine
+//! removals measured by re-planning, [`crate::advise`]), export (grid files, timetables, the IFC
+//! with the plan appended, a BCF summary topic plus one topic per suggestion, the HTML report).
+//! With no model given it runs on a sample shipped in `ifc_samples/`, so the README's first
+//! command works on a fresh clone.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -15,6 +14,7 @@ use time::PrimitiveDateTime;
 use time::format_description::well_known::Rfc3339;
 
 use super::Failure;
+use crate::advise::{self, Advice, Suggestion, SuggestionKind};
 use crate::export::bcf::{self, BcfDocument, BcfVersion, ModelReference, Rect, Topic};
 use crate::export::ifc::{
     LogisticUse, MachineRun, PlanFacts, Schedule, TargetModel, Trip, write_back,
@@ -96,6 +96,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         error => Failure::bad_input(error),
     })?;
     let planning_s = started.elapsed().as_secs_f64();
+    let advice = advice(&grid, &fleet, &trips, args);
 
     let out = &args.out;
     site::write_all(&grid, &rules.source, out).map_err(Failure::internal)?;
@@ -130,11 +131,26 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     write_back(&ifc_out, &target, &schedule).map_err(Failure::internal)?;
 
     let bcf_path = out.join("suggestions.bcfzip");
-    let document = summary_document(&model, &model_path, &grid, &plan, planning_s)
-        .map_err(Failure::bad_input)?;
+    let document = summary_document(
+        &model,
+        &model_path,
+        &grid,
+        &plan,
+        planning_s,
+        advice.as_ref(),
+    )
+    .map_err(Failure::bad_input)?;
     bcf::write_bcf(&bcf_path, &document, args.bcf).map_err(Failure::internal)?;
 
-    let data = report_data(&stem, &grid, &machines, &plan, project_start, planning_s);
+    let data = report_data(
+        &stem,
+        &grid,
+        &machines,
+        &plan,
+        project_start,
+        planning_s,
+        advice.as_ref(),
+    );
     report::write_report(&out.join("report.html"), &data).map_err(Failure::internal)?;
 
     println!(
@@ -413,15 +429,104 @@ fn cell_rect(grid: &SiteGrid, [i, j]: [u32; 2]) -> Rect {
     }
 }
 
-/// The BCF archive: one summary topic framing the logistic points and selecting their elements.
+/// The advice on the planned site, measured with the run's solver mode; `None` (with a note on
+/// stderr) when the advisor cannot plan the site within its budget, which never fails the run.
+fn advice(grid: &SiteGrid, fleet: &Fleet, trips: &[site::Trip], args: &Args) -> Option<Advice> {
+    let mut settings = advise::Settings::default();
+    if let Some(w) = args.suboptimality {
+        settings.options = settings.options.with_suboptimality(w);
+    }
+    match advise::advise_site(grid, fleet, trips, &settings) {
+        Ok(advice) => Some(advice),
+        Err(error) => {
+            eprintln!("note: no layout advice: {error}");
+            None
+        }
+    }
+}
+
+/// One BCF topic per suggestion: what and where in the title, why and the measured effect in
+/// the description, the numbers as comments, the cells framed, the nearby elements selected
+/// (the site's when none is near), the changed layout as snapshot.
+fn suggestion_topics(grid: &SiteGrid, advice: &Advice, fallback: &[String]) -> Vec<Topic> {
+    let scale = f64::from(grid.cost_scale);
+    advice
+        .suggestions
+        .iter()
+        .enumerate()
+        .map(|(rank, s)| {
+            let mut components: Vec<String> =
+                s.elements.iter().map(|e| e.global_id.clone()).collect();
+            if components.is_empty() {
+                components = fallback.to_vec();
+            }
+            let snapshot = match &s.change {
+                Some(change) => site::render_png(&change.apply(grid)),
+                None => site::render_png(grid),
+            };
+            let b = &s.before;
+            let a = &s.after;
+            let mut comments = vec![format!(
+                "CT nodes expanded {} → {}; score {:.3} (ranked {} of {}); measured {}, budget {} CT nodes",
+                b.nodes_expanded,
+                a.nodes_expanded,
+                s.gain.score,
+                rank + 1,
+                advice.suggestions.len(),
+                advice.mode,
+                advice.max_expansions
+            )];
+            if let (Some(before), Some(after)) = (b.soc, a.soc) {
+                comments.push(format!(
+                    "fleet cost of the machines served {:.1} → {:.1}; whole fleet before {:.1}",
+                    s.kept_cost_before as f64 / scale,
+                    after as f64 / scale,
+                    before as f64 / scale
+                ));
+            }
+            comments.push(format!(
+                "planning time {:.3} s → {:.3} s (wall clock, this machine)",
+                b.planning_s, a.planning_s
+            ));
+            Topic {
+                title: s.title.clone(),
+                description: s.sentence.clone(),
+                topic_type: match s.kind {
+                    SuggestionKind::RemoveMachine => "Fleet change".into(),
+                    _ => "Layout change".into(),
+                },
+                status: "Open".into(),
+                priority: Some(if rank == 0 { "High" } else { "Normal" }.into()),
+                labels: vec!["sitefleet".into(), "Advice".into(), s.kind.as_str().into()],
+                stage: Some("Site setup".into()),
+                comments,
+                focus: s.cells.iter().map(|&c| cell_rect(grid, c)).collect(),
+                ground_z: grid.reference_elevation,
+                components,
+                snapshot_png: snapshot,
+            }
+        })
+        // Some BCF tools drop topics without a selection; a site without GlobalIds gets none.
+        .filter(|t| !t.components.is_empty())
+        .collect()
+}
+
+/// The BCF archive: one summary topic framing the logistic points and selecting their elements,
+/// then one topic per suggestion of `advice`.
 fn summary_document(
     model: &Model,
     model_path: &Path,
     grid: &SiteGrid,
     plan: &plan::Plan,
     planning_s: f64,
+    advice: Option<&Advice>,
 ) -> anyhow::Result<BcfDocument> {
     let site = model.products().iter().find(|p| p.is_a("IfcSite"));
+    let site_ids: Vec<String> = site
+        .iter()
+        .map(|s| s.global_id.clone())
+        .filter(|g| g.len() == 22)
+        .collect();
     let mut components: Vec<String> = grid.points.iter().map(|p| p.global_id.clone()).collect();
     components.extend(site.map(|s| s.global_id.clone()));
     components.retain(|g| g.len() == 22);
@@ -499,7 +604,9 @@ fn summary_document(
         },
         author: "sitefleet".into(),
         created: time::OffsetDateTime::now_utc(),
-        topics: vec![topic],
+        topics: std::iter::once(topic)
+            .chain(advice.map_or_else(Vec::new, |a| suggestion_topics(grid, a, &site_ids)))
+            .collect(),
     })
 }
 
@@ -511,8 +618,9 @@ fn report_data(
     plan: &plan::Plan,
     project_start: PrimitiveDateTime,
     planning_s: f64,
+    advice: Option<&Advice>,
 ) -> ReportData {
-    use crate::export::report::{ConflictView, GridView, Layer, MachineView, PointView};
+    use crate::export::report::{GridView, Layer, MachineView, PointView};
     let layers = &grid.layers;
     let layer = |name: &str, unit: &str, values: &[f64]| Layer {
         name: name.into(),
@@ -558,11 +666,15 @@ fn report_data(
             })
             .collect(),
         project_start: start,
-        conflicts: ConflictView {
-            cells: Vec::new(),
-            machines: Vec::new(),
-        },
-        suggestions: Vec::new(),
+        conflicts: advice.map(conflict_view).unwrap_or_default(),
+        suggestions: advice
+            .map(|a| {
+                a.suggestions
+                    .iter()
+                    .map(|s| suggestion_view(s, grid))
+                    .collect()
+            })
+            .unwrap_or_default(),
         kpis: machines
             .iter()
             .map(|m| {
@@ -587,5 +699,94 @@ fn report_data(
                 plan.stats.initial_conflicts.total().to_string(),
             ),
         ],
+    }
+}
+
+/// The advisor's conflict statistics as the report's heat map. Target conflicts (with a machine
+/// parked at its goal) are vertex conflicts for the map.
+fn conflict_view(advice: &Advice) -> crate::export::report::ConflictView {
+    use crate::export::report::{CellConflicts, ConflictCounts, ConflictView, MachineConflicts};
+    use std::collections::BTreeMap;
+    let c = &advice.conflicts;
+    let n = |v: u64| u32::try_from(v).unwrap_or(u32::MAX);
+    let mut cells: BTreeMap<(u32, u32), ConflictCounts> = BTreeMap::new();
+    for cell in &c.initial.cells {
+        let e = cells.entry((cell.cell[1], cell.cell[0])).or_default();
+        e.initial_vertex += n(cell.vertex + cell.target);
+        e.initial_edge += n(cell.edge);
+    }
+    for cell in &c.resolving.cells {
+        let e = cells.entry((cell.cell[1], cell.cell[0])).or_default();
+        e.search_vertex += n(cell.vertex + cell.target);
+        e.search_edge += n(cell.edge);
+    }
+    // Per machine only totals exist; they are shown as vertex counts of each phase.
+    let machines = c
+        .initial
+        .machines
+        .iter()
+        .zip(&c.resolving.machines)
+        .map(|(i, r)| MachineConflicts {
+            machine: i.machine.clone(),
+            counts: ConflictCounts {
+                initial_vertex: n(i.conflicts),
+                initial_edge: 0,
+                search_vertex: n(r.conflicts),
+                search_edge: 0,
+            },
+        })
+        .collect();
+    ConflictView {
+        cells: cells
+            .into_iter()
+            .map(|((y, x), counts)| CellConflicts {
+                cell: [x, y],
+                counts,
+            })
+            .collect(),
+        machines,
+    }
+}
+
+/// One suggestion as the report shows it: title, sentence, cells and the measured effects.
+fn suggestion_view(s: &Suggestion, grid: &SiteGrid) -> crate::export::report::SuggestionView {
+    use crate::export::report::{Effect, SuggestionView};
+    let scale = f64::from(grid.cost_scale);
+    let effect = |label: &str, before: f64, after: f64, unit: &str| Effect {
+        label: label.into(),
+        before,
+        after,
+        unit: unit.into(),
+        lower_is_better: true,
+    };
+    let (b, a) = (&s.before, &s.after);
+    let mut effects = vec![effect(
+        "CT nodes expanded",
+        b.nodes_expanded as f64,
+        a.nodes_expanded as f64,
+        "",
+    )];
+    if let (Some(x), Some(y)) = (b.low_level_expansions, a.low_level_expansions) {
+        effects.push(effect("Low-level expansions", x as f64, y as f64, ""));
+    }
+    if let (Some(_), Some(y)) = (b.soc, a.soc) {
+        effects.push(effect(
+            "Fleet cost",
+            s.kept_cost_before as f64 / scale,
+            y as f64 / scale,
+            "",
+        ));
+    }
+    if let (Some(x), Some(y)) = (b.initial_conflicts, a.initial_conflicts) {
+        effects.push(effect("Initial conflicts", x as f64, y as f64, ""));
+    }
+    effects.push(effect("Planning time", b.planning_s, a.planning_s, "s"));
+    SuggestionView {
+        title: s.title.clone(),
+        sentence: s.sentence.clone(),
+        cells: s.cells.clone(),
+        effects,
+        // The BCF writer derives topic GUIDs internally and does not expose them yet.
+        bcf_topic_guid: String::new(),
     }
 }
