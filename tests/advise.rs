@@ -289,3 +289,84 @@ fn the_runs_bcf_has_one_valid_topic_per_suggestion() {
     }
     assert!(outcome.passed(), "{outcome}");
 }
+
+#[test]
+fn only_movable_facilities_are_opened_and_changes_touch_only_their_cells() {
+    use sitefleet::advise::{Change, candidates};
+    let (grid, _, _) = site("open_site.ifc", "open_site.fleet.toml");
+    // A free cell beside one of the cells the product blocks.
+    let free_beside = |cells: &[[u32; 2]]| -> Option<[u32; 2]> {
+        cells
+            .iter()
+            .filter(|&&[x, y]| !grid.is_free(grid.index(x as usize, y as usize)))
+            .flat_map(|&[x, y]| {
+                [
+                    [x + 1, y],
+                    [x, y + 1],
+                    [x.wrapping_sub(1), y],
+                    [x, y.wrapping_sub(1)],
+                ]
+            })
+            .find(|&[x, y]| {
+                (x as usize) < grid.width
+                    && (y as usize) < grid.height
+                    && grid.is_free(grid.index(x as usize, y as usize))
+            })
+    };
+    // The first product mapped by `rule` that blocks a cell with a free cell beside it.
+    let blocking = |rule: &str| -> (String, Vec<[u32; 2]>, [u32; 2]) {
+        grid.mapping
+            .iter()
+            .filter(|m| m.rule.as_deref() == Some(rule))
+            .find_map(|m| Some((m.global_id.clone(), m.cells.clone(), free_beside(&m.cells)?)))
+            .unwrap_or_else(|| panic!("no {rule} product blocks a cell beside a free one"))
+    };
+    let costs = grid.step_costs(grid.cost_scale);
+
+    let (facility, facility_cells, hot) = blocking("facility-named");
+    let found = candidates(&grid, &[hot], 7, 4);
+    let opened = found
+        .iter()
+        .find_map(|c| match &c.change {
+            Change::OpenObstacle { edits, products } => Some((edits, products, c)),
+            _ => None,
+        })
+        .unwrap_or_else(|| {
+            let blockers: Vec<_> = grid
+                .mapping
+                .iter()
+                .filter(|m| m.cells.iter().any(|c| facility_cells.contains(c)))
+                .map(|m| (&m.name, &m.rule, &m.role))
+                .collect();
+            panic!("facility beside {hot:?} not proposed: {found:?}; products there {blockers:?}")
+        });
+    assert!(opened.1.contains(&facility), "{:?}", opened.1);
+    assert!(opened.2.why.contains("facility-named"), "{}", opened.2.why);
+    let changed = opened.2.change.apply(&grid);
+    let after = changed.step_costs(changed.cost_scale);
+    for (idx, (b, a)) in costs.iter().zip(&after).enumerate() {
+        let cell = [(idx % grid.width) as u32, (idx / grid.width) as u32];
+        if opened.0.iter().any(|e| e.cell == cell) {
+            assert!(b.is_none() && a.is_some(), "{cell:?} was not opened");
+        } else {
+            assert_eq!(b, a, "{cell:?} changed");
+        }
+    }
+    for c in &found {
+        if let Change::ImproveGround { edits } = &c.change {
+            let improved = c.change.apply(&grid).step_costs(grid.cost_scale);
+            for e in edits {
+                let i = grid.index(e.cell[0] as usize, e.cell[1] as usize);
+                assert!(improved[i] < costs[i], "{:?} not cheaper", e.cell);
+            }
+        }
+    }
+
+    let (pit, pit_cells, hot) = blocking("pit-named");
+    for c in candidates(&grid, &[hot], 7, 4) {
+        if let Change::OpenObstacle { edits, products } = &c.change {
+            assert!(!products.contains(&pit), "the pit was proposed for opening");
+            assert!(edits.iter().all(|e| !pit_cells.contains(&e.cell)));
+        }
+    }
+}
