@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod advise;
 mod bench;
 mod import;
 mod inspect;
@@ -57,7 +58,10 @@ pub enum Command {
     Replan(replan::Args),
     /// Import, plan and export in one go (with no model: a shipped sample).
     Run(run::Args),
-    /// Benchmarks: `bench import FILES…` (IFC throughput), `bench mapf` (the MovingAI set), `bench replan`.
+    /// Measure layout changes and machine removals by re-planning; write advice.json, conflicts.json.
+    Advise(advise::Args),
+    /// Benchmarks: `bench import FILES…` (IFC throughput), `bench mapf` / `bench realtime` (the
+    /// MovingAI set), `bench replan` (emergency replans on the samples).
     Bench(bench::Args),
 }
 
@@ -99,6 +103,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Plan(args) => plan::run(&args),
         Command::Replan(args) => replan::run(&args),
         Command::Run(args) => run::run(&args),
+        Command::Advise(args) => advise::run(&args),
         Command::Bench(args) => bench::run(&args),
     };
     match result {
