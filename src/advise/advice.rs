@@ -429,9 +429,10 @@ fn elements_near(grid: &SiteGrid, cells: &[[u32; 2]]) -> Vec<Element> {
             .map(element)
             .collect();
     };
+    // Every product covering the cells; else the (up to three) nearest ones.
     let mut out: Vec<Element> = near
         .iter()
-        .take_while(|(d, _)| *d == closest || closest == 0 && *d == 0)
+        .take_while(|(d, _)| *d == closest)
         .take(if closest == 0 { usize::MAX } else { 3 })
         .map(|&(_, k)| element(relevant[k]))
         .collect();
