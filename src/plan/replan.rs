@@ -364,6 +364,7 @@ pub fn replan(
                     local,
                     steps,
                     started,
+                    first: deadline.mul_f64(FIRST_ATTEMPT_SHARE),
                     deadline,
                 };
                 let (problem, plan, how) =
@@ -542,6 +543,8 @@ struct SuffixDelay {
     local: usize,
     steps: usize,
     started: Instant,
+    /// Until when (after `started`) the first attempt, waiting in place, may search.
+    first: Duration,
     deadline: Duration,
 }
 
@@ -576,10 +579,10 @@ fn plan_delay(
         local,
         steps,
         started,
+        first,
         deadline,
     } = delay;
     let base = delay_constraints(&problem, local, steps);
-    let first = deadline.mul_f64(FIRST_ATTEMPT_SHARE);
     match replan_within(&problem, &base, first.saturating_sub(started.elapsed())) {
         Ok(plan) => return Ok((problem, plan, Outcome::Replanned)),
         Err(PlanError::Halted { .. } | PlanError::Infeasible) => {}
@@ -868,7 +871,7 @@ mod tests {
     }
 
     #[test]
-    fn a_delay_that_cannot_be_planned_in_time_gets_a_midway_destination() {
+    fn midway_candidates_avoid_the_others_and_no_time_at_all_holds_and_resumes() {
         // Two machines passing on a two-row strip.
         let inst = instance(".....\n.....", &[((1, 0), (4, 0)), ((4, 1), (0, 1))]);
         let old = solved(&inst);
@@ -899,6 +902,40 @@ mod tests {
         assert_eq!(r.outcome, Outcome::HoldAndResume);
         check(&old, &r);
         validate(&inst, &r.paths).unwrap();
+    }
+
+    #[test]
+    fn a_first_attempt_out_of_time_sends_the_delayed_machine_midway() {
+        let inst = instance(".....\n.....", &[((1, 0), (4, 0)), ((4, 1), (0, 1))]);
+        let old = solved(&inst);
+        let state = State::at(&old, 1);
+        let goals = [Cell::new(4, 0), Cell::new(0, 1)];
+        let problem = suffix_instance(&inst, inst.grid(), &[0, 1], &state, &goals).unwrap();
+        let delay = SuffixDelay {
+            local: 0,
+            steps: 2,
+            started: Instant::now(),
+            // No time for waiting in place: the midway candidates get the whole second.
+            first: Duration::ZERO,
+            deadline: SECOND,
+        };
+        let (detour, plan, outcome) =
+            plan_delay(&inst, &old, 1, &[0, 1], &state, problem.clone(), delay).unwrap();
+        let Outcome::Midway { agent: 0, cell } = outcome else {
+            panic!("expected a midway destination, got {outcome:?}");
+        };
+        assert_eq!(
+            cell,
+            midway_candidates(&inst, &old, 1, &[0, 1], &problem, 0)[0]
+        );
+        assert!(!old[1][1..].contains(&cell), "off the other machine's path");
+        assert_eq!(detour.agents()[0].goal, cell);
+        assert_eq!(*plan.paths[0].last().unwrap(), cell);
+        assert!(
+            (0..=2).all(|t| at(&plan.paths[0], t) == old[0][1]),
+            "it still waits out its delay"
+        );
+        validate(&detour, &plan.paths).unwrap();
     }
 
     proptest! {
