@@ -247,7 +247,7 @@ pub(super) struct MachineDoc {
     pub(super) arrival: usize,
     /// `cells[t]` = `[column, row]` at time step `t`, up to the final arrival.
     pub(super) cells: Vec<[u32; 2]>,
-    /// replan.json only: `planned`, `rerouted`, `midway`, `broken_down`, `waiting_for_human`,
+    /// replan.json only: `planned`, `rerouted`, `midway`, `held`, `broken_down`, `waiting_for_human`,
     /// `arrived`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(super) status: Option<String>,

@@ -68,7 +68,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let suffix_lb = replanned.suffix.as_ref().map_or(0, |s| s.plan.lower_bound);
     doc.lower_bound = doc.sum_of_costs - suffix_cost + suffix_lb;
     (doc.solver, doc.optimal) = match (&replanned.outcome, &replanned.suffix) {
-        (Outcome::HoldAndResume, _) => ("hold and resume".into(), false),
+        (Outcome::HoldAndResume { .. }, _) => ("hold and resume".into(), false),
         (_, Some(s)) => (solver_name(&s.plan), s.plan.is_optimal),
         (_, None) => ("none: no machine left to move".into(), true),
     };
@@ -203,6 +203,7 @@ fn status(r: &Replan, old: &[Vec<Cell>], i: usize) -> &'static str {
         (Event::Breakdown { agent, .. }, _) if *agent == i => "broken_down",
         (_, Outcome::WaitForHuman { agents }) if agents.contains(&i) => "waiting_for_human",
         (_, Outcome::Midway { agent, .. }) if *agent == i => "midway",
+        (_, Outcome::HoldAndResume { agents }) if agents.contains(&i) => "held",
         _ if t + 1 >= old[i].len() => "arrived",
         _ if r.rerouted.contains(&i) => "rerouted",
         _ => "planned",
@@ -227,15 +228,16 @@ fn event_json(event: &Event, names: &[&str]) -> serde_json::Value {
 
 fn outcome_json(r: &Replan, names: &[&str]) -> serde_json::Value {
     let list = |agents: &[usize]| -> Vec<&str> { agents.iter().map(|&i| names[i]).collect() };
-    let (kind, waiting, midway) = match &r.outcome {
-        Outcome::Replanned => ("replanned", Vec::new(), None),
+    let (kind, waiting, held, midway) = match &r.outcome {
+        Outcome::Replanned => ("replanned", Vec::new(), Vec::new(), None),
         Outcome::Midway { agent, cell } => (
             "midway",
             Vec::new(),
+            Vec::new(),
             Some(json!({"machine": names[*agent], "cell": cell_json(*cell)})),
         ),
-        Outcome::HoldAndResume => ("hold_and_resume", Vec::new(), None),
-        Outcome::WaitForHuman { agents } => ("wait_for_human", list(agents), None),
+        Outcome::HoldAndResume { agents } => ("hold_and_resume", Vec::new(), list(agents), None),
+        Outcome::WaitForHuman { agents } => ("wait_for_human", list(agents), Vec::new(), None),
     };
     let broken = match r.event {
         Event::Breakdown { agent, .. } => Some(names[agent]),
@@ -245,6 +247,7 @@ fn outcome_json(r: &Replan, names: &[&str]) -> serde_json::Value {
         "kind": kind,
         "rerouted": list(&r.rerouted),
         "waiting_for_human": waiting,
+        "held": held,
         "broken_down": broken,
         "midway": midway,
     })
@@ -274,8 +277,9 @@ fn summary(r: &Replan, names: &[&str], event: &str) -> String {
             "{head}\n{} goes to a midway destination ({}, {}) instead of its goal, so the others get through; dispatch it again afterwards",
             names[*agent], cell.x, cell.y
         ),
-        Outcome::HoldAndResume => format!(
-            "{head}\nno better plan in time: every machine holds its cell for the delay, then resumes its plan"
+        Outcome::HoldAndResume { agents } => format!(
+            "{head}\nno better plan in time: {} hold their cells for the delay, then resume their plans",
+            list(agents)
         ),
         Outcome::WaitForHuman { agents } => format!(
             "{head}\nSTOP: the way is cut for {}; they stop where they are and wait for a human",

@@ -12,8 +12,10 @@
 //!   else is planned around it. When that does not finish in time (or is infeasible), the delayed
 //!   machine gets a *midway destination* — the free cell nearest to it that lies on no other
 //!   machine's remaining path — where it parks so the others get through (the paper's agent 16
-//!   → (15, 7)): [`Outcome::Midway`]. Failing that, every machine holds for `d` steps and resumes
-//!   its old plan, which is always conflict-free: [`Outcome::HoldAndResume`].
+//!   → (15, 7)): [`Outcome::Midway`]. Failing that, the delayed machine and every machine it
+//!   would run into hold for `d` steps and resume their old plans (grown until conflict-free;
+//!   with every machine held it is the old plan shifted, so it always ends):
+//!   [`Outcome::HoldAndResume`].
 //! - A breakdown or a blocked cell may cut machines off their goals. Those machines stop where
 //!   they are and wait for a human ([`Outcome::WaitForHuman`], listed by agent index), becoming
 //!   obstacles themselves; this repeats until every remaining machine can reach its goal, and the
@@ -27,7 +29,7 @@
 //! through the one private function `plan_within` (optimal CBS for a slice of the budget, then
 //! focal CBS with W = 1.5), which [`plan_within_deadline`] also exposes for `sitefleet plan`
 //! (half the deadline optimal, as `sitefleet run` does). A replan gives optimal CBS at most
-//! 150 ms: a fleet standing still waits for the answer.
+//! 50 ms: a fleet standing still waits for the answer.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -43,7 +45,7 @@ const FOCAL_SUBOPTIMALITY: f64 = 1.5;
 const MIDWAY_CANDIDATES: usize = 6;
 /// How long a replan lets optimal CBS try before it switches to focal search: issue 5 asks for
 /// every replan within 0.5 s, and focal search answers the paper-like sites in milliseconds.
-const REPLAN_OPTIMAL: Duration = Duration::from_millis(150);
+const REPLAN_OPTIMAL: Duration = Duration::from_millis(50);
 /// The share of the deadline the first attempt (the delayed machine waits in place) may use.
 const FIRST_ATTEMPT_SHARE: f64 = 0.5;
 
@@ -100,9 +102,12 @@ pub enum Outcome {
         /// Its midway destination.
         cell: Cell,
     },
-    /// Nothing better was found in time: every machine holds its cell for the delay, then
-    /// resumes its old plan (always conflict-free).
-    HoldAndResume,
+    /// Nothing better was found in time: these agents (the delayed one and those it would run
+    /// into) hold their cells for the delay, then resume their old plans; the others keep theirs.
+    HoldAndResume {
+        /// The held agents, in instance order.
+        agents: Vec<usize>,
+    },
     /// The event cut these agents off their goals: they stop where they are and wait for a human.
     /// Every other remaining machine was replanned.
     WaitForHuman {
@@ -607,8 +612,9 @@ fn plan_delay(
             return Ok((detour, plan, Outcome::Midway { agent, cell }));
         }
     }
-    let plan = hold_and_resume(&problem, paths, t, active, steps)?;
-    Ok((problem, plan, Outcome::HoldAndResume))
+    let (plan, held) = hold_and_resume(&problem, paths, t, active, local, steps)?;
+    let agents = held.into_iter().map(|k| active[k]).collect();
+    Ok((problem, plan, Outcome::HoldAndResume { agents }))
 }
 
 /// Free cells of the suffix grid on no other remaining agent's path from `T` on (nor at its
@@ -661,35 +667,66 @@ fn midway_candidates(
     found
 }
 
-/// Every remaining agent waits `steps` steps in its cell at `T`, then follows its old path: the
-/// old plan shifted by `steps`, so conflict-free whenever the old plan was.
+/// The delayed agent (`local`) waits `steps` steps in its cell at `T`, then follows its old path;
+/// every agent it (or another held agent) then runs into is held the same way, until the plan is
+/// conflict-free. Agents held together keep their old relative timing, so with every agent held
+/// this is the old plan shifted by `steps`: the loop always ends with a valid plan. Returns it and
+/// the held suffix agents in order.
 fn hold_and_resume(
     problem: &Instance,
     paths: &[Vec<Cell>],
     t: usize,
     active: &[usize],
+    local: usize,
     steps: usize,
-) -> Result<Plan, PlanError> {
-    let shifted: Vec<Vec<Cell>> = active
-        .iter()
-        .map(|&i| {
-            let mut path = vec![paths[i][t]; steps];
-            path.extend_from_slice(&paths[i][t..]);
-            path
-        })
-        .collect();
-    let cost = validate(problem, &shifted).map_err(|_| PlanError::Infeasible)?;
-    Ok(Plan {
-        paths: shifted,
-        costs: cost.per_agent,
-        soc: cost.soc,
-        makespan: cost.makespan,
-        lower_bound: (0..problem.n_agents())
-            .map(|a| problem.single_agent_cost(a))
-            .sum(),
-        is_optimal: false,
-        stats: super::Stats::default(),
-    })
+) -> Result<(Plan, Vec<usize>), PlanError> {
+    let mut held = vec![false; active.len()];
+    held[local] = true;
+    loop {
+        let shifted: Vec<Vec<Cell>> = active
+            .iter()
+            .zip(&held)
+            .map(|(&i, &hold)| {
+                let mut path = if hold {
+                    vec![paths[i][t]; steps]
+                } else {
+                    Vec::new()
+                };
+                path.extend_from_slice(&paths[i][t..]);
+                path
+            })
+            .collect();
+        let (first, second) = match validate(problem, &shifted) {
+            Ok(cost) => {
+                let plan = Plan {
+                    paths: shifted,
+                    costs: cost.per_agent,
+                    soc: cost.soc,
+                    makespan: cost.makespan,
+                    lower_bound: (0..problem.n_agents())
+                        .map(|a| problem.single_agent_cost(a))
+                        .sum(),
+                    is_optimal: false,
+                    stats: super::Stats::default(),
+                };
+                let held = (0..active.len()).filter(|&k| held[k]).collect();
+                return Ok((plan, held));
+            }
+            Err(
+                ValidationError::VertexConflict { first, second, .. }
+                | ValidationError::SwapConflict { first, second, .. },
+            ) => (first, second),
+            // Anything else means the old plan was not valid from `T` on.
+            Err(_) => return Err(PlanError::Infeasible),
+        };
+        if held[first] && held[second] {
+            // Two held agents keep their old relative timing, so they cannot meet unless the
+            // old plan was invalid.
+            return Err(PlanError::Infeasible);
+        }
+        held[first] = true;
+        held[second] = true;
+    }
 }
 
 #[cfg(test)]
@@ -899,7 +936,11 @@ mod tests {
         }
         // Zero deadline: nothing can be searched, so everyone holds and resumes.
         let r = replan(&inst, &old, &event, Duration::ZERO).unwrap();
-        assert_eq!(r.outcome, Outcome::HoldAndResume);
+        assert!(
+            matches!(&r.outcome, Outcome::HoldAndResume { agents } if agents.contains(&0)),
+            "{:?}",
+            r.outcome
+        );
         check(&old, &r);
         validate(&inst, &r.paths).unwrap();
     }
@@ -980,10 +1021,10 @@ mod tests {
                 Ok(r) => {
                     check(&plan.paths, &r);
                     if matches!(event, Event::Delay { .. }) && r.outcome != Outcome::Replanned {
-                        let fallback = matches!(r.outcome, Outcome::Midway { .. } | Outcome::HoldAndResume);
+                        let fallback = matches!(r.outcome, Outcome::Midway { .. } | Outcome::HoldAndResume { .. });
                         prop_assert!(fallback, "a delay gave {:?}", r.outcome);
                     }
-                    if matches!(event, Event::Delay { .. }) && matches!(r.outcome, Outcome::Replanned | Outcome::HoldAndResume) {
+                    if matches!(event, Event::Delay { .. }) && matches!(r.outcome, Outcome::Replanned | Outcome::HoldAndResume { .. }) {
                         prop_assert!(validate(&inst, &r.paths).is_ok());
                     }
                 }

@@ -129,7 +129,7 @@ fn bench_sample(
                 }
                 match r.outcome {
                     Outcome::Midway { .. } => midway += 1,
-                    Outcome::HoldAndResume => held += 1,
+                    Outcome::HoldAndResume { .. } => held += 1,
                     _ => replanned += 1,
                 }
             }
