@@ -25,9 +25,12 @@ pub struct ReplanArgs {
     /// The folder with the sample models and fleet files.
     #[arg(long, default_value = "ifc_samples")]
     pub dir: PathBuf,
-    /// Seconds each replan (and the initial plan) may take.
+    /// Seconds each replan may take.
     #[arg(long, value_name = "SEC", default_value_t = 5.0)]
     pub deadline: f64,
+    /// Seconds the initial plan of each sample may take (not timed).
+    #[arg(long, value_name = "SEC", default_value_t = 30.0)]
+    pub plan_deadline: f64,
     /// The time step at which each machine is delayed.
     #[arg(long, value_name = "T", default_value_t = 3)]
     pub at: usize,
@@ -48,10 +51,15 @@ const TARGET_S: f64 = 0.5;
 
 /// Runs `sitefleet bench replan`.
 pub fn run(args: &ReplanArgs) -> Result<(), Failure> {
-    if !args.deadline.is_finite() || args.deadline <= 0.0 {
-        return Err(Failure::bad_input(anyhow!(
-            "--deadline must be a positive number of seconds"
-        )));
+    for (flag, value) in [
+        ("--deadline", args.deadline),
+        ("--plan-deadline", args.plan_deadline),
+    ] {
+        if !value.is_finite() || value <= 0.0 {
+            return Err(Failure::bad_input(anyhow!(
+                "{flag} must be a positive number of seconds"
+            )));
+        }
     }
     let deadline = Duration::from_secs_f64(args.deadline);
     println!(
@@ -100,9 +108,10 @@ fn bench_sample(
     let fleet = Fleet::load(&fleet_path).map_err(Failure::bad_input)?;
     let trips = fleet.resolve(&grid).map_err(Failure::bad_input)?;
     let instance = plan::site_instance(&grid, &fleet, &trips).map_err(Failure::bad_input)?;
-    let planned = replan::plan_within_deadline(&instance, deadline)
-        .with_context(|| format!("cannot plan {}", fleet_path.display()))
-        .map_err(|e| Failure { code: 1, error: e })?;
+    let planned =
+        replan::plan_within_deadline(&instance, Duration::from_secs_f64(args.plan_deadline))
+            .with_context(|| format!("cannot plan {}", fleet_path.display()))
+            .map_err(|e| Failure { code: 1, error: e })?;
     let mut times = Vec::new();
     let (mut replanned, mut midway, mut held, mut invalid) = (0, 0, 0, 0);
     for agent in 0..instance.n_agents() {
