@@ -12,8 +12,10 @@
 //!   else is planned around it. When that does not finish in time (or is infeasible), the delayed
 //!   machine gets a *midway destination* — the free cell nearest to it that lies on no other
 //!   machine's remaining path — where it parks so the others get through (the paper's agent 16
-//!   → (15, 7)): [`Outcome::Midway`]. Failing that, every machine holds for `d` steps and resumes
-//!   its old plan, which is always conflict-free: [`Outcome::HoldAndResume`].
+//!   → (15, 7)): [`Outcome::Midway`]. Failing that, the delayed machine and every machine it
+//!   would run into hold for `d` steps and resume their old plans (grown until conflict-free;
+//!   with every machine held it is the old plan shifted, so it always ends):
+//!   [`Outcome::HoldAndResume`].
 //! - A breakdown or a blocked cell may cut machines off their goals. Those machines stop where
 //!   they are and wait for a human ([`Outcome::WaitForHuman`], listed by agent index), becoming
 //!   obstacles themselves; this repeats until every remaining machine can reach its goal, and the
@@ -27,7 +29,7 @@
 //! through the one private function `plan_within` (optimal CBS for a slice of the budget, then
 //! focal CBS with W = 1.5), which [`plan_within_deadline`] also exposes for `sitefleet plan`
 //! (half the deadline optimal, as `sitefleet run` does). A replan gives optimal CBS at most
-//! 150 ms: a fleet standing still waits for the answer.
+//! 50 ms: a fleet standing still waits for the answer.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -43,7 +45,7 @@ const FOCAL_SUBOPTIMALITY: f64 = 1.5;
 const MIDWAY_CANDIDATES: usize = 6;
 /// How long a replan lets optimal CBS try before it switches to focal search: issue 5 asks for
 /// every replan within 0.5 s, and focal search answers the paper-like sites in milliseconds.
-const REPLAN_OPTIMAL: Duration = Duration::from_millis(150);
+const REPLAN_OPTIMAL: Duration = Duration::from_millis(50);
 /// The share of the deadline the first attempt (the delayed machine waits in place) may use.
 const FIRST_ATTEMPT_SHARE: f64 = 0.5;
 
@@ -100,9 +102,12 @@ pub enum Outcome {
         /// Its midway destination.
         cell: Cell,
     },
-    /// Nothing better was found in time: every machine holds its cell for the delay, then
-    /// resumes its old plan (always conflict-free).
-    HoldAndResume,
+    /// Nothing better was found in time: these agents (the delayed one and those it would run
+    /// into) hold their cells for the delay, then resume their old plans; the others keep theirs.
+    HoldAndResume {
+        /// The held agents, in instance order.
+        agents: Vec<usize>,
+    },
     /// The event cut these agents off their goals: they stop where they are and wait for a human.
     /// Every other remaining machine was replanned.
     WaitForHuman {
@@ -364,6 +369,7 @@ pub fn replan(
                     local,
                     steps,
                     started,
+                    first: deadline.mul_f64(FIRST_ATTEMPT_SHARE),
                     deadline,
                 };
                 let (problem, plan, how) =
@@ -542,6 +548,8 @@ struct SuffixDelay {
     local: usize,
     steps: usize,
     started: Instant,
+    /// Until when (after `started`) the first attempt, waiting in place, may search.
+    first: Duration,
     deadline: Duration,
 }
 
@@ -576,10 +584,10 @@ fn plan_delay(
         local,
         steps,
         started,
+        first,
         deadline,
     } = delay;
     let base = delay_constraints(&problem, local, steps);
-    let first = deadline.mul_f64(FIRST_ATTEMPT_SHARE);
     match replan_within(&problem, &base, first.saturating_sub(started.elapsed())) {
         Ok(plan) => return Ok((problem, plan, Outcome::Replanned)),
         Err(PlanError::Halted { .. } | PlanError::Infeasible) => {}
@@ -604,8 +612,9 @@ fn plan_delay(
             return Ok((detour, plan, Outcome::Midway { agent, cell }));
         }
     }
-    let plan = hold_and_resume(&problem, paths, t, active, steps)?;
-    Ok((problem, plan, Outcome::HoldAndResume))
+    let (plan, held) = hold_and_resume(&problem, paths, t, active, local, steps)?;
+    let agents = held.into_iter().map(|k| active[k]).collect();
+    Ok((problem, plan, Outcome::HoldAndResume { agents }))
 }
 
 /// Free cells of the suffix grid on no other remaining agent's path from `T` on (nor at its
@@ -658,35 +667,66 @@ fn midway_candidates(
     found
 }
 
-/// Every remaining agent waits `steps` steps in its cell at `T`, then follows its old path: the
-/// old plan shifted by `steps`, so conflict-free whenever the old plan was.
+/// The delayed agent (`local`) waits `steps` steps in its cell at `T`, then follows its old path;
+/// every agent it (or another held agent) then runs into is held the same way, until the plan is
+/// conflict-free. Agents held together keep their old relative timing, so with every agent held
+/// this is the old plan shifted by `steps`: the loop always ends with a valid plan. Returns it and
+/// the held suffix agents in order.
 fn hold_and_resume(
     problem: &Instance,
     paths: &[Vec<Cell>],
     t: usize,
     active: &[usize],
+    local: usize,
     steps: usize,
-) -> Result<Plan, PlanError> {
-    let shifted: Vec<Vec<Cell>> = active
-        .iter()
-        .map(|&i| {
-            let mut path = vec![paths[i][t]; steps];
-            path.extend_from_slice(&paths[i][t..]);
-            path
-        })
-        .collect();
-    let cost = validate(problem, &shifted).map_err(|_| PlanError::Infeasible)?;
-    Ok(Plan {
-        paths: shifted,
-        costs: cost.per_agent,
-        soc: cost.soc,
-        makespan: cost.makespan,
-        lower_bound: (0..problem.n_agents())
-            .map(|a| problem.single_agent_cost(a))
-            .sum(),
-        is_optimal: false,
-        stats: super::Stats::default(),
-    })
+) -> Result<(Plan, Vec<usize>), PlanError> {
+    let mut held = vec![false; active.len()];
+    held[local] = true;
+    loop {
+        let shifted: Vec<Vec<Cell>> = active
+            .iter()
+            .zip(&held)
+            .map(|(&i, &hold)| {
+                let mut path = if hold {
+                    vec![paths[i][t]; steps]
+                } else {
+                    Vec::new()
+                };
+                path.extend_from_slice(&paths[i][t..]);
+                path
+            })
+            .collect();
+        let (first, second) = match validate(problem, &shifted) {
+            Ok(cost) => {
+                let plan = Plan {
+                    paths: shifted,
+                    costs: cost.per_agent,
+                    soc: cost.soc,
+                    makespan: cost.makespan,
+                    lower_bound: (0..problem.n_agents())
+                        .map(|a| problem.single_agent_cost(a))
+                        .sum(),
+                    is_optimal: false,
+                    stats: super::Stats::default(),
+                };
+                let held = (0..active.len()).filter(|&k| held[k]).collect();
+                return Ok((plan, held));
+            }
+            Err(
+                ValidationError::VertexConflict { first, second, .. }
+                | ValidationError::SwapConflict { first, second, .. },
+            ) => (first, second),
+            // Anything else means the old plan was not valid from `T` on.
+            Err(_) => return Err(PlanError::Infeasible),
+        };
+        if held[first] && held[second] {
+            // Two held agents keep their old relative timing, so they cannot meet unless the
+            // old plan was invalid.
+            return Err(PlanError::Infeasible);
+        }
+        held[first] = true;
+        held[second] = true;
+    }
 }
 
 #[cfg(test)]
@@ -868,7 +908,7 @@ mod tests {
     }
 
     #[test]
-    fn a_delay_that_cannot_be_planned_in_time_gets_a_midway_destination() {
+    fn midway_candidates_avoid_the_others_and_no_time_at_all_holds_and_resumes() {
         // Two machines passing on a two-row strip.
         let inst = instance(".....\n.....", &[((1, 0), (4, 0)), ((4, 1), (0, 1))]);
         let old = solved(&inst);
@@ -896,9 +936,47 @@ mod tests {
         }
         // Zero deadline: nothing can be searched, so everyone holds and resumes.
         let r = replan(&inst, &old, &event, Duration::ZERO).unwrap();
-        assert_eq!(r.outcome, Outcome::HoldAndResume);
+        assert!(
+            matches!(&r.outcome, Outcome::HoldAndResume { agents } if agents.contains(&0)),
+            "{:?}",
+            r.outcome
+        );
         check(&old, &r);
         validate(&inst, &r.paths).unwrap();
+    }
+
+    #[test]
+    fn a_first_attempt_out_of_time_sends_the_delayed_machine_midway() {
+        let inst = instance(".....\n.....", &[((1, 0), (4, 0)), ((4, 1), (0, 1))]);
+        let old = solved(&inst);
+        let state = State::at(&old, 1);
+        let goals = [Cell::new(4, 0), Cell::new(0, 1)];
+        let problem = suffix_instance(&inst, inst.grid(), &[0, 1], &state, &goals).unwrap();
+        let delay = SuffixDelay {
+            local: 0,
+            steps: 2,
+            started: Instant::now(),
+            // No time for waiting in place: the midway candidates get the whole second.
+            first: Duration::ZERO,
+            deadline: SECOND,
+        };
+        let (detour, plan, outcome) =
+            plan_delay(&inst, &old, 1, &[0, 1], &state, problem.clone(), delay).unwrap();
+        let Outcome::Midway { agent: 0, cell } = outcome else {
+            panic!("expected a midway destination, got {outcome:?}");
+        };
+        assert_eq!(
+            cell,
+            midway_candidates(&inst, &old, 1, &[0, 1], &problem, 0)[0]
+        );
+        assert!(!old[1][1..].contains(&cell), "off the other machine's path");
+        assert_eq!(detour.agents()[0].goal, cell);
+        assert_eq!(*plan.paths[0].last().unwrap(), cell);
+        assert!(
+            (0..=2).all(|t| at(&plan.paths[0], t) == old[0][1]),
+            "it still waits out its delay"
+        );
+        validate(&detour, &plan.paths).unwrap();
     }
 
     proptest! {
@@ -943,10 +1021,10 @@ mod tests {
                 Ok(r) => {
                     check(&plan.paths, &r);
                     if matches!(event, Event::Delay { .. }) && r.outcome != Outcome::Replanned {
-                        let fallback = matches!(r.outcome, Outcome::Midway { .. } | Outcome::HoldAndResume);
+                        let fallback = matches!(r.outcome, Outcome::Midway { .. } | Outcome::HoldAndResume { .. });
                         prop_assert!(fallback, "a delay gave {:?}", r.outcome);
                     }
-                    if matches!(event, Event::Delay { .. }) && matches!(r.outcome, Outcome::Replanned | Outcome::HoldAndResume) {
+                    if matches!(event, Event::Delay { .. }) && matches!(r.outcome, Outcome::Replanned | Outcome::HoldAndResume { .. }) {
                         prop_assert!(validate(&inst, &r.paths).is_ok());
                     }
                 }
