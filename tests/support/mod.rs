@@ -737,3 +737,25 @@ fn reference_json<T: DeserializeOwned>(
     }
     Ok(found)
 }
+
+/// The property sets IfcOpenShell reads on the elements `global_ids` of `ifc`
+/// (`tests/python/ios_psets.py`, `ifcopenshell.util.element.get_psets`), as
+/// `{GlobalId: {pset: {property: value}}}`, values in the file's own units. Not cached: the files
+/// asked about are the tests' own fresh outputs.
+///
+/// # Errors
+/// When the script fails (e.g. an unknown GlobalId), or there is no Python venv outside CI.
+pub fn ios_psets(ifc: &Path, global_ids: &[&str]) -> Result<serde_json::Value, String> {
+    let Some(python) = python() else {
+        return Err(format!(
+            "no Python venv to read the psets of {}",
+            ifc.display()
+        ));
+    };
+    let output = run(Command::new(&python)
+        .arg(python_dir().join("ios_psets.py"))
+        .arg(ifc)
+        .args(global_ids))?;
+    serde_json::from_slice(&output.stdout)
+        .map_err(|e| format!("ios_psets.py {}: unexpected output ({e})", ifc.display()))
+}
