@@ -155,7 +155,7 @@ pub(crate) fn mesh_products(
     unit_scale: f64,
 ) -> Vec<ProductGeometry> {
     let mut spans: Vec<(u32, usize, usize)> = spans.collect();
-    let patched = as_definition_shapes(bytes, &mut spans);
+    let patched = mesher_view(bytes, &mut spans, products);
     let bytes = patched.as_deref().unwrap_or(bytes);
     let mut index = EntityIndex::default();
     index.extend(spans.into_iter().map(|(id, start, end)| (id, (start, end))));
@@ -207,54 +207,109 @@ pub(crate) fn mesh_products(
     })
 }
 
-/// The keyword of the records [`as_definition_shapes`] rewrites, and what it becomes.
+/// The keyword of the records [`mesher_view`] re-keywords, and what it becomes.
 const BARE_REPRESENTATION: (&[u8], &[u8]) =
     (b"IFCPRODUCTREPRESENTATION", b"IFCPRODUCTDEFINITIONSHAPE");
 
-/// `ifc-lite-geometry` meshes a product only through an IfcProductDefinitionShape, but IFC2X3
-/// types IfcProduct.Representation as its supertype IfcProductRepresentation, and some exporters
-/// write that bare supertype (AutoCAD Architecture 2010: every product of the corpus's
-/// `acad2010_objects.ifc`). Both have the same three attributes, so such a record is re-keyworded
-/// for the mesher: a copy of the file gets the rewritten records appended, and their spans point
-/// there. Returns `None` (and leaves `spans` alone) when no record needs it.
-fn as_definition_shapes(bytes: &[u8], spans: &mut [(u32, usize, usize)]) -> Option<Vec<u8>> {
-    let (from, to) = BARE_REPRESENTATION;
+/// IfcProduct.ObjectPlacement: the sixth attribute of every product class.
+const OBJECT_PLACEMENT: usize = 5;
+
+/// The file as `ifc-lite-geometry` should see it, when that differs from the bytes: a copy with
+/// rewritten records appended and their spans in `spans` pointed there; `None` (and `spans` left
+/// alone) when no record needs it. Two rewrites, both keeping what IfcOpenShell makes of the file:
+/// - the mesher meshes a product only through an IfcProductDefinitionShape, but IFC2X3 types
+///   IfcProduct.Representation as its supertype IfcProductRepresentation, and some exporters
+///   write that bare supertype (AutoCAD Architecture 2010: every product of the corpus's
+///   `acad2010_objects.ifc`). Both have the same three attributes, so the record is re-keyworded;
+/// - the mesher gives up on a whole product whose ObjectPlacement is a dangling reference (the
+///   corpus's `580--wall--wrong-geometry.ifc`); the placement becomes `$`, i.e. the world origin,
+///   which is also where the model's own placement code puts it (with a warning).
+fn mesher_view(
+    bytes: &[u8],
+    spans: &mut [(u32, usize, usize)],
+    products: &[u32],
+) -> Option<Vec<u8>> {
+    let defined: rustc_hash::FxHashSet<u32> = spans.iter().map(|s| s.0).collect();
+    let products: rustc_hash::FxHashSet<u32> = products.iter().copied().collect();
     let mut copy: Option<Vec<u8>> = None;
-    for (_, start, end) in spans.iter_mut() {
+    for (id, start, end) in spans.iter_mut() {
         let Some(record) = bytes.get(*start..*end) else {
             continue;
         };
-        // `#id=KEYWORD(`: the keyword starts after the `=` and any blanks.
-        let Some(eq) = record.iter().position(|&b| b == b'=') else {
+        let Some(rewritten) = rewrite(record, products.contains(id), &defined) else {
             continue;
         };
-        let at = eq
-            + 1
-            + record[eq + 1..]
-                .iter()
-                .take_while(|b| b.is_ascii_whitespace())
-                .count();
-        let after = record.get(at + from.len()).copied();
-        let is_bare = record
-            .get(at..at + from.len())
-            .is_some_and(|k| k.eq_ignore_ascii_case(from))
-            && after.is_some_and(|b| b == b'(' || b.is_ascii_whitespace());
-        if !is_bare {
-            continue;
-        }
         let copy = copy.get_or_insert_with(|| {
             let mut c = bytes.to_vec();
             c.push(b'\n');
             c
         });
         let new_start = copy.len();
-        copy.extend_from_slice(&record[..at]);
-        copy.extend_from_slice(to);
-        copy.extend_from_slice(&record[at + from.len()..]);
+        copy.extend_from_slice(&rewritten);
         (*start, *end) = (new_start, copy.len());
         copy.push(b'\n');
     }
     copy
+}
+
+/// One record as [`mesher_view`] rewrites it, or `None` when it stays as it is.
+fn rewrite(
+    record: &[u8],
+    is_product: bool,
+    defined: &rustc_hash::FxHashSet<u32>,
+) -> Option<Vec<u8>> {
+    // `#id=KEYWORD(`: the keyword starts after the `=` and any blanks.
+    let eq = record.iter().position(|&b| b == b'=')?;
+    let at = eq
+        + 1
+        + record[eq + 1..]
+            .iter()
+            .take_while(|b| b.is_ascii_whitespace())
+            .count();
+    let (from, to) = BARE_REPRESENTATION;
+    let after = record.get(at + from.len()).copied();
+    let is_bare = record
+        .get(at..at + from.len())
+        .is_some_and(|k| k.eq_ignore_ascii_case(from))
+        && after.is_some_and(|b| b == b'(' || b.is_ascii_whitespace());
+    if is_bare {
+        return Some([&record[..at], to, &record[at + from.len()..]].concat());
+    }
+    if !is_product {
+        return None;
+    }
+    let (lo, hi) = top_level_attribute(record, OBJECT_PLACEMENT)?;
+    let text = std::str::from_utf8(&record[lo..hi]).ok()?.trim();
+    let target: u32 = text.strip_prefix('#')?.parse().ok()?;
+    if defined.contains(&target) {
+        return None;
+    }
+    Some([&record[..lo], b"$".as_slice(), &record[hi..]].concat())
+}
+
+/// Byte range of the `index`-th top-level attribute of a record `#id=KEYWORD(a0,a1,…);`.
+fn top_level_attribute(record: &[u8], index: usize) -> Option<(usize, usize)> {
+    let open = record.iter().position(|&b| b == b'(')?;
+    let (mut depth, mut in_string, mut n, mut from) = (0_usize, false, 0, open + 1);
+    for (k, &b) in record.iter().enumerate().skip(open) {
+        match b {
+            // A quote inside a string is written twice, which toggles twice.
+            b'\'' => in_string = !in_string,
+            _ if in_string => {}
+            b'(' => depth += 1,
+            b')' if depth == 1 => return (n == index).then_some((from, k)),
+            b')' => depth -= 1,
+            b',' if depth == 1 => {
+                if n == index {
+                    return Some((from, k));
+                }
+                n += 1;
+                from = k + 1;
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 fn mesh_one(
@@ -351,7 +406,7 @@ mod tests {
             &text[78..115],
             b"#4=IFCPRODUCTREPRESENTATIONX($,$,());".as_slice()
         );
-        let copy = as_definition_shapes(text, &mut spans).expect("two bare records");
+        let copy = mesher_view(text, &mut spans, &[]).expect("two bare records");
         assert_eq!(
             &copy[..text.len()],
             text.as_slice(),
@@ -362,6 +417,28 @@ mod tests {
         assert_eq!(record(1), "#3= IFCPRODUCTDEFINITIONSHAPE ($,$,());");
         assert_eq!(spans[2], (4, 78, 115), "another keyword is left alone");
         let mut none = vec![(4, 78, 115)];
-        assert!(as_definition_shapes(text, &mut none).is_none());
+        assert!(mesher_view(text, &mut none, &[]).is_none());
+    }
+
+    #[test]
+    fn a_dangling_object_placement_of_a_product_becomes_unset() {
+        let text = b"#7=IFCBEAM('g',#8,'V,(x)','it''s',$,#2714,#13,$);\n#8=IFCOWNERHISTORY($);\n#9=IFCBEAM('h',#8,$,$,$,#8,#13,$);\n";
+        let line = |k: usize| {
+            let start: usize = text
+                .split(|&b| b == b'\n')
+                .take(k)
+                .map(|l| l.len() + 1)
+                .sum();
+            let len = text.split(|&b| b == b'\n').nth(k).unwrap().len();
+            (start, start + len)
+        };
+        let ((s0, e0), (s1, e1), (s2, e2)) = (line(0), line(1), line(2));
+        let mut spans = vec![(7, s0, e0), (8, s1, e1), (9, s2, e2)];
+        let copy = mesher_view(text, &mut spans, &[7, 9]).expect("#7 needs it");
+        let record = std::str::from_utf8(&copy[spans[0].1..spans[0].2]).unwrap();
+        assert_eq!(record, "#7=IFCBEAM('g',#8,'V,(x)','it''s',$,$,#13,$);");
+        assert_eq!(spans[2], (9, s2, e2), "a defined placement stays");
+        let mut not_product = vec![(7, s0, e0), (8, s1, e1)];
+        assert!(mesher_view(text, &mut not_product, &[]).is_none());
     }
 }
