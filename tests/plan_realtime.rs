@@ -43,7 +43,10 @@ fn check(instance: &Instance, answer: &realtime::RealtimePlan) {
     }
 }
 
-fn grid_and_agents() -> impl Strategy_<Value = (u32, u32, Vec<Option<u32>>, Vec<(u32, u32, u32)>)> {
+/// Width, height, cell costs (`None` blocked) and `(start, goal, priority)` per machine.
+type Raw = (u32, u32, Vec<Option<u32>>, Vec<(u32, u32, u32)>);
+
+fn grid_and_agents() -> impl Strategy_<Value = Raw> {
     (3u32..7, 3u32..7).prop_flat_map(|(w, h)| {
         let n = (w * h) as usize;
         (
@@ -106,7 +109,10 @@ proptest! {
     }
 }
 
-fn on_open_grid(agents: &[((u32, u32), (u32, u32))]) -> Instance {
+/// A machine's start and goal as `((x, y), (x, y))`.
+type Trip = ((u32, u32), (u32, u32));
+
+fn on_open_grid(agents: &[Trip]) -> Instance {
     let row = ".".repeat(8);
     let grid = Grid::from_ascii(&vec![row; 8].join("\n")).unwrap();
     let agents = agents

@@ -79,7 +79,7 @@ pub(super) fn search(instance: &Instance, clock: &Clock, max_nodes: u64, rng: &m
             return Outcome::Solved(backtrack(&nodes, top));
         }
         expanded += 1;
-        if expanded > max_nodes || (expanded % 64 == 0 && clock.out()) {
+        if expanded > max_nodes || (expanded.is_multiple_of(64) && clock.out()) {
             return Outcome::Partial(backtrack(&nodes, best));
         }
         let Some(low) = node.pending.pop_front() else {
@@ -346,7 +346,9 @@ mod tests {
     use super::*;
     use crate::plan::{Agent, Cell, Grid};
 
-    fn solve(ascii: &str, agents: &[((u32, u32), (u32, u32))]) -> (Instance, Outcome) {
+    type Trip = ((u32, u32), (u32, u32));
+
+    fn solve(ascii: &str, agents: &[Trip]) -> (Instance, Outcome) {
         let agents = agents
             .iter()
             .enumerate()

@@ -35,6 +35,9 @@ use clock::Clock;
 use rng::Rng;
 use space_time::{SpaceTimeAstar, path_cost};
 
+/// A strategy's plan: its sum of costs, the paths, the strategy, the reasons, who was held back.
+type Candidate = (u64, Vec<Vec<CellId>>, Strategy, Vec<String>, Vec<bool>);
+
 /// The share of the deadline prioritised planning may use before LaCAM takes over.
 const PRIORITIZED_SHARE: f64 = 0.6;
 
@@ -282,7 +285,7 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
         Some(s) => vec![s],
         None => Strategy::ALL.to_vec(),
     };
-    let mut best: Option<(u64, Vec<Vec<CellId>>, Strategy, Vec<String>, Vec<bool>)> = None;
+    let mut best: Option<Candidate> = None;
     // Prioritised planning may use 60 % of the time, leaving the rest to LaCAM should it fail;
     // once one strategy has a plan, the others only start in the first half.
     let pp_clock = clock.part(PRIORITIZED_SHARE);

@@ -180,7 +180,7 @@ impl SpaceTimeAstar {
                 return Some(self.path_to(idx));
             }
             expanded += 1;
-            if expanded > max_expansions || (expanded % 1024 == 0 && clock.out()) {
+            if expanded > max_expansions || (expanded.is_multiple_of(1024) && clock.out()) {
                 break;
             }
             let t1 = node.t + 1;
@@ -203,10 +203,10 @@ impl SpaceTimeAstar {
                 };
                 let g = node.g + weight * grid.free_cost(next);
                 let k = key(next, t1);
-                if let Some(&old) = self.seen.get(&k) {
-                    if self.nodes[old as usize].g <= g {
-                        continue;
-                    }
+                if let Some(&old) = self.seen.get(&k)
+                    && self.nodes[old as usize].g <= g
+                {
+                    continue;
                 }
                 let id = self.nodes.len() as u32;
                 self.nodes.push(Node {
@@ -248,7 +248,9 @@ mod tests {
     use super::*;
     use crate::plan::{Agent, Cell, Grid};
 
-    fn instance(ascii: &str, agents: &[((u32, u32), (u32, u32))]) -> Instance {
+    type Trip = ((u32, u32), (u32, u32));
+
+    fn instance(ascii: &str, agents: &[Trip]) -> Instance {
         let agents = agents
             .iter()
             .enumerate()
@@ -272,7 +274,7 @@ mod tests {
         let second = astar.plan(&inst, 1, &table, &[], u64::MAX, &clock).unwrap();
         // a1 must step into the siding at (2, 1) and let a0 pass.
         assert!(second.contains(&inst.grid().id(Cell::new(2, 1)).unwrap()));
-        let paths = vec![first, second];
+        let paths = [first, second];
         let cells: Vec<Vec<Cell>> = paths
             .iter()
             .map(|p| p.iter().map(|&c| inst.grid().cell(c)).collect())

@@ -84,10 +84,11 @@ fn pair_conflicts(paths: &[Vec<CellId>]) -> FxHashMap<(usize, usize), u64> {
                     continue;
                 }
                 // A swap: whoever was in our next cell is in our old cell next.
-                if let Some(&j) = here.get(&to) {
-                    if j > i && at(&paths[j], t + 1) == from {
-                        add(i, j);
-                    }
+                if let Some(&j) = here.get(&to)
+                    && j > i
+                    && at(&paths[j], t + 1) == from
+                {
+                    add(i, j);
                 }
             }
         }
@@ -316,7 +317,9 @@ mod tests {
     use super::*;
     use crate::plan::{Agent, Cell, Grid};
 
-    fn instance(agents: &[((u32, u32), (u32, u32))]) -> Instance {
+    type Trip = ((u32, u32), (u32, u32));
+
+    fn instance(agents: &[Trip]) -> Instance {
         let grid = Grid::from_ascii(".....\n.....\n.....\n.....\n.....").unwrap();
         let agents = agents
             .iter()
