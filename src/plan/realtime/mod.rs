@@ -38,6 +38,9 @@ use space_time::{SpaceTimeAstar, path_cost};
 /// A strategy's plan: its sum of costs, the paths, the strategy, the reasons, who was held back.
 type Candidate = (u64, Vec<Vec<CellId>>, Strategy, Vec<String>, Vec<bool>);
 
+/// Above this many machines a deadline run skips CBS (its root alone may overrun the deadline).
+const CBS_MAX_AGENTS: usize = 300;
+
 /// The share of the deadline prioritised planning may use before LaCAM takes over.
 const PRIORITIZED_SHARE: f64 = 0.6;
 
@@ -280,7 +283,7 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
 
     let mut astar = SpaceTimeAstar::default();
     let mut rng = Rng::new(options.seed);
-    let initial = strategy::independent_paths(instance, &mut astar);
+    let initial = strategy::independent_paths(instance);
     let strategies: Vec<Strategy> = match options.strategy {
         Some(s) => vec![s],
         None => Strategy::ALL.to_vec(),
@@ -399,7 +402,13 @@ fn run_cbs(
     clock: &Clock,
 ) -> Result<Option<Result<Plan, u64>>, PlanError> {
     let deadline = clock.share(options.cbs_share);
-    if options.cbs_share <= 0.0 || (deadline.is_none() && options.cbs_max_expansions.is_none()) {
+    // CBS checks the clock only between CT nodes, and its root (every initial path and the
+    // conflict graph's heuristic) cannot be interrupted: for large fleets it alone would overrun.
+    let too_large = deadline.is_some() && instance.n_agents() > CBS_MAX_AGENTS;
+    if too_large
+        || options.cbs_share <= 0.0
+        || (deadline.is_none() && options.cbs_max_expansions.is_none())
+    {
         return Ok(None);
     }
     let halt = Halt {

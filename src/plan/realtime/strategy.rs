@@ -8,9 +8,7 @@
 use rustc_hash::FxHashMap;
 
 use super::Strategy;
-use super::clock::Clock;
 use super::rng::Rng;
-use super::space_time::{Reservations, SpaceTimeAstar};
 use crate::plan::{CellId, Instance};
 
 /// A planning order: `first` in order, then `held` (held back at their starts) in order.
@@ -23,24 +21,31 @@ pub(super) struct Order {
     pub(super) reasons: Vec<String>,
 }
 
-/// Each agent's cheapest path ignoring the others (the paper's initial paths).
-pub(super) fn independent_paths(
-    instance: &Instance,
-    astar: &mut SpaceTimeAstar,
-) -> Vec<Vec<CellId>> {
-    let empty = Reservations::new(instance.grid().n_cells());
+/// Each agent's cheapest path ignoring the others (the paper's initial paths), read off its
+/// distance table: from each cell, the first neighbour (in the grid's fixed order) whose step
+/// cost plus cost-to-go equals the cell's own cost-to-go. No search, so it costs only the paths'
+/// lengths even for a thousand machines.
+pub(super) fn independent_paths(instance: &Instance) -> Vec<Vec<CellId>> {
+    let grid = instance.grid();
     (0..instance.n_agents())
         .map(|i| {
-            astar
-                .plan(
-                    instance,
-                    i,
-                    &empty,
-                    &[],
-                    u64::MAX,
-                    &Clock::new(std::time::Instant::now(), None),
-                )
-                .expect("a validated instance has every goal reachable from its start")
+            let goal = instance.goal(i);
+            let weight = instance.priority(i);
+            let mut cell = instance.start(i);
+            let mut path = vec![cell];
+            while cell != goal {
+                let here = instance.h(i, cell).unwrap_or(0);
+                let next = grid.neighbours(cell).iter().copied().find(|&c| {
+                    instance
+                        .h(i, c)
+                        .is_some_and(|h| h + weight * grid.free_cost(c) == here)
+                });
+                // A validated instance reaches every goal, so the table always has a way down.
+                let Some(next) = next else { break };
+                path.push(next);
+                cell = next;
+            }
+            path
         })
         .collect()
 }
@@ -335,7 +340,7 @@ mod tests {
     fn the_worst_trouble_maker_is_held_back() {
         // a0 meets a1 at (2, 2) at time 2; a2 meets nobody.
         let inst = instance(&[((2, 0), (2, 4)), ((0, 2), (4, 2)), ((0, 3), (4, 3))]);
-        let initial = independent_paths(&inst, &mut SpaceTimeAstar::default());
+        let initial = independent_paths(&inst);
         let order = most_conflicts(&inst, &initial);
         let pairs = pair_conflicts(&initial);
         assert!(pairs.keys().all(|&(a, _)| a == 0), "{pairs:?}");
@@ -363,7 +368,7 @@ mod tests {
     #[test]
     fn one_machine_per_sub_region_goes_first() {
         let inst = instance(&[((0, 0), (4, 0)), ((1, 0), (3, 0)), ((0, 4), (4, 4))]);
-        let initial = independent_paths(&inst, &mut SpaceTimeAstar::default());
+        let initial = independent_paths(&inst);
         let order = independent_regions(&inst, &initial, &mut Rng::new(3));
         assert_eq!(order.first.len(), 2);
         assert!(order.first.contains(&2));
