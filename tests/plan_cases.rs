@@ -190,3 +190,26 @@ fn bad_scenarios_are_clear_errors() {
     let err = movingai::read_instance(&dir.path().join("missing.map"), &scen, 1).unwrap_err();
     assert!(matches!(err, PlanError::Io { .. }));
 }
+
+#[test]
+fn an_agent_may_leave_its_goal_to_make_way() {
+    // b's goal is the hub a must cross: b arrives, steps into the pocket and comes back. Target
+    // reasoning once split "b arrives after t" as "b is not at its goal at t", which loses this
+    // plan: optimal modes found 10 and focal search lost every node below its bound.
+    let map = ".#.\n...\n#.#";
+    check(map, &[((0, 0), (2, 1)), ((2, 0), (1, 1))], 8);
+    let grid = Grid::from_ascii(map).unwrap();
+    let agents = vec![
+        Agent::new("a", c(0, 0), c(2, 1)),
+        Agent::new("b", c(2, 0), c(1, 1)),
+    ];
+    let instance = Instance::new(grid, agents).unwrap();
+    for w in [1.1, 1.5, 2.0] {
+        let plan = plan::solve(&instance, &Options::default().with_suboptimality(w)).unwrap();
+        assert!(plan.lower_bound <= 8 && plan.soc as f64 <= w * plan.lower_bound as f64);
+        assert_eq!(
+            plan::validate(&instance, &plan.paths).unwrap().soc,
+            plan.soc
+        );
+    }
+}

@@ -27,6 +27,12 @@ pub enum Constraint {
         /// The arrival time.
         t: u32,
     },
+    /// The agent's final arrival at its goal is after time `t` (target reasoning). Unlike a
+    /// vertex constraint on the goal, the agent may still pass through its goal at `t`.
+    FinishAfter {
+        /// The latest time the final arrival may not happen at.
+        t: u32,
+    },
     /// The agent's final arrival at its goal is at time `t` or earlier (target reasoning).
     FinishBy {
         /// The latest final arrival.
@@ -48,7 +54,8 @@ pub(crate) struct ConstraintTable {
     edge: FxSet<(CellId, CellId, u32)>,
     barrier: FxMap<CellId, u32>,
     finish_by: Option<u32>,
-    /// Latest time of a vertex constraint on the agent's goal: the final arrival comes after it.
+    /// Latest time of a vertex constraint on the agent's goal or of a [`Constraint::FinishAfter`]:
+    /// the final arrival comes after it.
     goal_blocked_until: Option<u32>,
     /// The latest time any constraint mentions; after it, only barriers remain, and they no
     /// longer change with time.
@@ -83,6 +90,10 @@ impl ConstraintTable {
             }
             Constraint::Edge { from, to, t } => {
                 self.edge.insert((from, to, t));
+                self.latest = self.latest.max(t);
+            }
+            Constraint::FinishAfter { t } => {
+                self.goal_blocked_until = Some(self.goal_blocked_until.map_or(t, |g| g.max(t)));
                 self.latest = self.latest.max(t);
             }
             Constraint::FinishBy { t } => {
@@ -160,6 +171,9 @@ mod tests {
         assert_eq!(table.latest(), 7);
         let bounded = ConstraintTable::new(goal, [Constraint::FinishBy { t: 4 }]);
         assert!(bounded.can_finish(4) && !bounded.can_finish(5));
+        let late = ConstraintTable::new(goal, [Constraint::FinishAfter { t: 4 }]);
+        assert!(late.vertex_ok(goal, 4) && !late.can_finish(4) && late.can_finish(5));
+        assert_eq!(late.earliest_finish(), 5);
         let walled = ConstraintTable::new(goal, [Constraint::Barrier { cell: goal, t: 9 }]);
         assert!(!walled.can_finish(1));
     }

@@ -88,8 +88,10 @@ impl Conflict {
                     },
                 )],
             ],
+            // "a arrives after t" must not forbid a from passing its goal at t: that would lose
+            // the plans where a leaves its goal to make way and comes back.
             Kind::Target { t } if target_reasoning => [
-                vec![(a, Constraint::Vertex { cell: goal_a, t })],
+                vec![(a, Constraint::FinishAfter { t })],
                 vec![
                     (a, Constraint::FinishBy { t }),
                     (b, Constraint::Barrier { cell: goal_a, t }),

@@ -168,10 +168,13 @@ impl<'a> Cbs<'a> {
                         .map_or(node.f(), |&(f, _, _)| f.min(node.f()))
                 };
                 let state = self.state(id);
-                return Ok(Outcome {
-                    paths: state.paths,
-                    lower_bound,
-                });
+                let paths = state
+                    .paths
+                    .into_iter()
+                    .enumerate()
+                    .map(|(local, path)| self.settled(local, path))
+                    .collect();
+                return Ok(Outcome { paths, lower_bound });
             }
             let mut state = self.state(id);
             let classes = self.classify(id, &state);
@@ -194,6 +197,28 @@ impl<'a> Cbs<'a> {
             }
             self.expand(id, &mut state, &classes);
         }
+    }
+
+    /// `path` without the waits at its goal that end it. A [`Constraint::FinishAfter`] may leave
+    /// them (the agent is at its goal before its counted arrival); the agent then really arrived
+    /// earlier and pays less. Only focal search returns such paths: in optimal mode the cheaper
+    /// reading would have been found first.
+    fn settled(&self, local: usize, path: Rc<Path>) -> Rc<Path> {
+        let goal = self.goal(local);
+        let cells = &path.cells;
+        let mut end = cells.len();
+        while end >= 2 && cells[end - 1] == goal && cells[end - 2] == goal {
+            end -= 1;
+        }
+        if end == cells.len() {
+            return path;
+        }
+        let agent = self.agents[local];
+        let wait = self.instance.priority(agent) * self.instance.grid().free_cost(goal);
+        Rc::new(Path {
+            cells: cells[..end].to_vec(),
+            cost: path.cost - wait * (cells.len() - end) as u64,
+        })
     }
 
     fn lower_bound(&self) -> u64 {
@@ -415,9 +440,12 @@ impl<'a> Cbs<'a> {
             let best = group.iter().map(|p| p.2).min().unwrap_or(Class::Non);
             // A pair with only non-cardinal conflicts rarely costs extra; leaving it out (weight
             // 0) keeps the cover admissible and saves its sub-search.
-            let weight = match (self.options.heuristic, best) {
-                (_, Class::Non) => 0,
-                (HighLevelHeuristic::Cg, class) => u64::from(class == Class::Cardinal),
+            // In a search of two agents (a WDG sub-search, or a two-agent instance) the pair's
+            // sub-search would repeat this very search at every node: CG's weight instead.
+            let cg = self.options.heuristic == HighLevelHeuristic::Cg || self.agents.len() <= 2;
+            let weight = match best {
+                Class::Non => 0,
+                class if cg => u64::from(class == Class::Cardinal),
                 _ => self.pair_weight(a, b, state)?,
             };
             if weight > 0 {
