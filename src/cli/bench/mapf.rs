@@ -1,7 +1,9 @@
 //! `sitefleet bench mapf` runs the 60 MovingAI instances of the shared
 //! benchmark (6 maps × random-1, random-2 × K = 10, 20, 50, 100, 200) and prints one row per
-//! instance (solved, runtime, sum of costs, lower bound, CT nodes) and the totals. Every plan is
-//! checked with `plan::validate` while it is timed.
+//! instance as it finishes (solved, runtime, sum of costs, lower bound, CT nodes) and the totals.
+//! Every plan is checked with `plan::validate` after it is timed. `--weighted` runs generated
+//! site-like grids instead: 20 × 13 and 100 × 100, three cost layers with the paper's weights
+//! (1/5/9, 1/5, 1/15) in rectangular patches, priorities 1–3, K = 20, 50, 100, from a fixed seed.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -39,9 +41,12 @@ pub struct MapfArgs {
     /// Only maps whose name contains this.
     #[arg(long)]
     pub only: Option<String>,
-    /// Agent counts to run (comma-separated).
-    #[arg(long, value_delimiter = ',', default_value = "10,20,50,100,200")]
-    pub k: Vec<usize>,
+    /// Generated weighted site grids (20 × 13 and 100 × 100) instead of the MovingAI set.
+    #[arg(long)]
+    pub weighted: bool,
+    /// Agent counts to run (comma-separated; `--weighted` uses 20,50,100 unless given).
+    #[arg(long, value_delimiter = ',')]
+    pub k: Option<Vec<usize>>,
 }
 
 const MAPS: [&str; 6] = [
@@ -75,72 +80,200 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.prioritize_conflicts &= !args.no_prioritize;
     base.bypass &= !args.no_bypass;
     base.target_reasoning &= !args.no_target;
+    let mut options = crate::cli::mapf::options(args.suboptimality, args.time_limit)?;
+    options = Options {
+        suboptimality: options.suboptimality,
+        halt: options.halt,
+        ..base
+    };
     println!(
         "{:<24} {:<9} {:>4} {:>6} {:>9} {:>8} {:>8} {:>9}",
         "map", "scen", "k", "solved", "runtime_s", "soc", "lb", "ct_nodes"
     );
-    let (mut solved, mut total, mut runtime) = (0, 0, 0.0);
-    for map in MAPS
-        .iter()
-        .filter(|m| args.only.as_ref().is_none_or(|o| m.contains(o.as_str())))
-    {
-        for scen in ["random-1", "random-2"] {
-            for &k in &args.k {
-                let instance = movingai::read_instance(
-                    &args.dir.join(format!("{map}.map")),
-                    &args.dir.join(format!("{map}-{scen}.scen")),
-                    k,
-                )
-                .map_err(Failure::bad_input)?;
-                let mut options = crate::cli::mapf::options(args.suboptimality, args.time_limit)?;
-                options = Options {
-                    suboptimality: options.suboptimality,
-                    halt: options.halt,
-                    ..base.clone()
-                };
-                let started = Instant::now();
-                let result = plan::solve(&instance, &options);
-                let seconds = started.elapsed().as_secs_f64();
-                total += 1;
-                runtime += seconds;
-                match result {
-                    Ok(plan) => {
-                        let cost = plan::validate(&instance, &plan.paths).map_err(|e| {
-                            Failure::internal(anyhow::anyhow!(
-                                "{map} {scen} k={k}: invalid plan: {e}"
-                            ))
-                        })?;
-                        if cost.soc != plan.soc {
-                            return Err(Failure::internal(anyhow::anyhow!(
-                                "{map} {scen} k={k}: soc {} but recomputed {}",
-                                plan.soc,
-                                cost.soc
-                            )));
-                        }
-                        solved += 1;
-                        println!(
-                            "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {:>8} {:>8} {:>9}",
-                            "yes", plan.soc, plan.lower_bound, plan.stats.nodes_expanded
-                        );
-                    }
-                    Err(PlanError::Halted { lower_bound, .. }) => {
-                        println!(
-                            "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {:>8} {lower_bound:>8} {:>9}",
-                            "no", "-", "-"
-                        );
-                    }
-                    Err(e) => {
-                        return Err(Failure::internal(anyhow::anyhow!(
-                            "{map} {scen} k={k}: {e}"
-                        )));
-                    }
+    let mut tally = Tally::default();
+    if args.weighted {
+        let ks = args.k.clone().unwrap_or_else(|| vec![20, 50, 100]);
+        for (width, height) in [(20, 13), (100, 100)] {
+            for &k in &ks {
+                let name = format!("weighted-{width}x{height}");
+                let instance = weighted_instance(width, height, k).map_err(Failure::internal)?;
+                bench_one(&name, "seed-1", k, &instance, &options, &mut tally)?;
+            }
+        }
+    } else {
+        let ks = args.k.clone().unwrap_or_else(|| vec![10, 20, 50, 100, 200]);
+        for map in MAPS
+            .iter()
+            .filter(|m| args.only.as_ref().is_none_or(|o| m.contains(o.as_str())))
+        {
+            for scen in ["random-1", "random-2"] {
+                for &k in &ks {
+                    let instance = movingai::read_instance(
+                        &args.dir.join(format!("{map}.map")),
+                        &args.dir.join(format!("{map}-{scen}.scen")),
+                        k,
+                    )
+                    .map_err(Failure::bad_input)?;
+                    bench_one(map, scen, k, &instance, &options, &mut tally)?;
                 }
             }
         }
     }
+    let mean = if tally.solved > 0 {
+        tally.solved_runtime / f64::from(tally.solved)
+    } else {
+        0.0
+    };
     println!(
-        "solved {solved} of {total} in {runtime:.1} s total (limit {} s each)",
-        args.time_limit
+        "solved {} of {} in {:.1} s total, {mean:.3} s mean per solved instance (limit {} s each)",
+        tally.solved, tally.total, tally.runtime, args.time_limit
     );
     Ok(())
+}
+
+#[derive(Default)]
+struct Tally {
+    solved: u32,
+    total: u32,
+    runtime: f64,
+    solved_runtime: f64,
+}
+
+/// Solves, validates and prints one row (flushed at once, so a partial run is useful).
+fn bench_one(
+    map: &str,
+    scen: &str,
+    k: usize,
+    instance: &plan::Instance,
+    options: &Options,
+    tally: &mut Tally,
+) -> Result<(), Failure> {
+    let started = Instant::now();
+    let result = plan::solve(instance, options);
+    let seconds = started.elapsed().as_secs_f64();
+    tally.total += 1;
+    tally.runtime += seconds;
+    match result {
+        Ok(plan) => {
+            let cost = plan::validate(instance, &plan.paths).map_err(|e| {
+                Failure::internal(anyhow::anyhow!("{map} {scen} k={k}: invalid plan: {e}"))
+            })?;
+            if cost.soc != plan.soc {
+                return Err(Failure::internal(anyhow::anyhow!(
+                    "{map} {scen} k={k}: soc {} but recomputed {}",
+                    plan.soc,
+                    cost.soc
+                )));
+            }
+            tally.solved += 1;
+            tally.solved_runtime += seconds;
+            println!(
+                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {:>8} {:>8} {:>9}",
+                "yes", plan.soc, plan.lower_bound, plan.stats.nodes_expanded
+            );
+        }
+        Err(PlanError::Halted { lower_bound, .. }) => {
+            println!(
+                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {:>8} {lower_bound:>8} {:>9}",
+                "no", "-", "-"
+            );
+        }
+        Err(e) => {
+            return Err(Failure::internal(anyhow::anyhow!(
+                "{map} {scen} k={k}: {e}"
+            )));
+        }
+    }
+    std::io::Write::flush(&mut std::io::stdout()).map_err(Failure::internal)?;
+    Ok(())
+}
+
+/// A small deterministic generator (64-bit LCG, Knuth's constants).
+struct Lcg(u64);
+
+impl Lcg {
+    fn below(&mut self, n: u32) -> u32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 33) % u64::from(n)) as u32
+    }
+}
+
+/// A site-like open grid: each of three layers (the paper's weights 1/5/9, 1/5 and 1/15) is 1
+/// outside and its higher values inside random rectangular patches; a cell's step cost is the
+/// sum of what the layers raise it by, plus 1: from 1 to 27. `k` agents with distinct random starts and
+/// goals and priorities 1–3.
+fn weighted_instance(width: u32, height: u32, k: usize) -> anyhow::Result<plan::Instance> {
+    let mut rng = Lcg(u64::from(width) << 32 | u64::from(height) << 16 | k as u64);
+    let n = (width * height) as usize;
+    anyhow::ensure!(
+        2 * k <= n,
+        "{k} agents do not fit a {width} x {height} grid"
+    );
+    let mut costs = vec![1u32; n];
+    let patches = (width * height / 40).max(4);
+    for layer in [&[5u32, 9][..], &[5], &[15]] {
+        let mut values = vec![1u32; n];
+        for _ in 0..patches {
+            let value = layer[rng.below(layer.len() as u32) as usize];
+            let (x0, y0) = (rng.below(width), rng.below(height));
+            let (w, h) = (
+                1 + rng.below((width / 4).max(1)),
+                1 + rng.below((height / 4).max(1)),
+            );
+            for y in y0..(y0 + h).min(height) {
+                for x in x0..(x0 + w).min(width) {
+                    let v = &mut values[(y * width + x) as usize];
+                    *v = (*v).max(value);
+                }
+            }
+        }
+        for (cost, value) in costs.iter_mut().zip(values) {
+            *cost += value - 1;
+        }
+    }
+    let mut cells: Vec<u32> = (0..n as u32).collect();
+    // A Fisher–Yates shuffle: the first k cells are the starts, the next k the goals.
+    for i in (1..n).rev() {
+        cells.swap(i, rng.below(i as u32 + 1) as usize);
+    }
+    let cell = |i: u32| plan::Cell::new(i % width, i / width);
+    let agents = (0..k)
+        .map(|i| {
+            let mut agent = plan::Agent::new(format!("m{i}"), cell(cells[i]), cell(cells[k + i]));
+            agent.priority = 1 + rng.below(3);
+            agent
+        })
+        .collect();
+    let grid = plan::Grid::new(width, height, costs.into_iter().map(Some).collect())?;
+    Ok(plan::Instance::new(grid, agents)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weighted_grids_are_seeded_and_use_the_layer_weights() {
+        let a = weighted_instance(20, 13, 20).unwrap();
+        let b = weighted_instance(20, 13, 20).unwrap();
+        assert_eq!(a.n_agents(), 20);
+        let cells = |i: &plan::Instance| -> Vec<(plan::Cell, plan::Cell)> {
+            (0..i.n_agents())
+                .map(|n| (i.agents()[n].start, i.agents()[n].goal))
+                .collect()
+        };
+        assert_eq!(cells(&a), cells(&b), "same seed, same fleet");
+        let grid = a.grid();
+        let costs: Vec<u32> = (0..13)
+            .flat_map(|y| (0..20).map(move |x| plan::Cell::new(x, y)))
+            .filter_map(|c| grid.id(c).and_then(|id| grid.cost(id)))
+            .collect();
+        assert_eq!(costs.len(), 260, "the grid is open");
+        assert!(costs.iter().all(|&c| (1..=27).contains(&c)));
+        assert!(costs.contains(&1) && costs.iter().any(|&c| c > 5));
+        assert!(weighted_instance(2, 2, 3).is_err());
+    }
 }
