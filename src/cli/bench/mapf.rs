@@ -80,11 +80,14 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.prioritize_conflicts &= !args.no_prioritize;
     base.bypass &= !args.no_bypass;
     base.target_reasoning &= !args.no_target;
-    let mut options = crate::cli::mapf::options(args.suboptimality, args.time_limit)?;
-    options = Options {
-        suboptimality: options.suboptimality,
-        halt: options.halt,
-        ..base
+    // The deadline is an instant: each instance gets its own, made just before it starts.
+    let options = || -> Result<Options, Failure> {
+        let timed = crate::cli::mapf::options(args.suboptimality, args.time_limit)?;
+        Ok(Options {
+            suboptimality: timed.suboptimality,
+            halt: timed.halt,
+            ..base.clone()
+        })
     };
     println!(
         "{:<24} {:<9} {:>4} {:>6} {:>9} {:>8} {:>8} {:>9}",
@@ -97,7 +100,7 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
             for &k in &ks {
                 let name = format!("weighted-{width}x{height}");
                 let instance = weighted_instance(width, height, k).map_err(Failure::internal)?;
-                bench_one(&name, "seed-1", k, &instance, &options, &mut tally)?;
+                bench_one(&name, "seed-1", k, &instance, &options()?, &mut tally)?;
             }
         }
     } else {
@@ -114,7 +117,7 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
                         k,
                     )
                     .map_err(Failure::bad_input)?;
-                    bench_one(map, scen, k, &instance, &options, &mut tally)?;
+                    bench_one(map, scen, k, &instance, &options()?, &mut tally)?;
                 }
             }
         }
