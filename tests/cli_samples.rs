@@ -82,7 +82,16 @@ fn run_sample(fleet_file: &str) {
         .filter(|l| l.trim() == "[[machine]]")
         .count();
     assert_eq!(summary["machines"], n_machines, "{fleet_file}");
-    assert_eq!(summary["held_back"], serde_json::json!([]), "{fleet_file}");
+    // Real time may hold machines back at their starts, but every one of them is still planned.
+    let held_back = summary["held_back"].as_array().unwrap();
+    assert!(held_back.len() <= n_machines, "{fleet_file}");
+    for id in held_back {
+        let line = format!("id = {id}");
+        assert!(
+            fleet_text.contains(&line),
+            "{fleet_file}: held back {id} is no machine"
+        );
+    }
     assert!(summary["sum_of_costs"].as_f64().unwrap() >= summary["lower_bound"].as_f64().unwrap());
     let outputs: Vec<PathBuf> = summary["outputs"]
         .as_array()

@@ -358,10 +358,15 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
         .map(|(i, path)| {
             if held[i] {
                 let waits = path.iter().take_while(|&&c| c == path[0]).count() - 1;
+                let then = match waits {
+                    0 => "it leaves at once and gives way to them on the road".to_string(),
+                    1 => "it waits 1 step at its start".to_string(),
+                    n => format!("it waits {n} steps at its start"),
+                };
                 AgentOutcome {
                     outcome: Outcome::HeldBack { waits },
                     reason: format!(
-                        "{}; planned after the machines that move first, it waits {waits} steps at its start",
+                        "{}; planned after the machines that move first, {then}",
                         reasons[i]
                     ),
                 }
