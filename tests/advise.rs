@@ -283,6 +283,20 @@ fn the_runs_bcf_has_one_valid_topic_per_suggestion() {
     let (grid, fleet, trips) = site("corridor_site.ifc", "corridor_site.fleet.toml");
     let advice = advise_site(&grid, &fleet, &trips, &Settings::default()).unwrap();
     assert_eq!(topics, 1 + advice.suggestions.len());
+    // The report links each suggestion to its BCF topic: the GUIDs it names are the archive's
+    // suggestion topic folders (the summary topic is not a suggestion).
+    let folders: std::collections::BTreeSet<String> = archive
+        .file_names()
+        .filter_map(|n| n.ok()?.strip_suffix("/markup.bcf").map(str::to_string))
+        .collect();
+    let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    let linked: std::collections::BTreeSet<String> = html
+        .split("\"bcf_topic_guid\":\"")
+        .skip(1)
+        .map(|rest| rest.split('"').next().unwrap().to_string())
+        .collect();
+    assert_eq!(linked.len(), advice.suggestions.len(), "{linked:?}");
+    assert!(linked.is_subset(&folders), "{linked:?} not in {folders:?}");
     let outcome = support::check_bcf(&bcf, &samples().join("corridor_site.ifc"));
     if outcome.skipped {
         return;

@@ -176,6 +176,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     )
     .map_err(Failure::bad_input)?;
     bcf::write_bcf(&bcf_path, &document, args.bcf).map_err(Failure::internal)?;
+    // The summary topic comes first, then one topic per suggestion.
+    let guids = bcf::topic_guids(&document);
     written.push(bcf_path);
 
     let data = report_data(
@@ -185,7 +187,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         &plan,
         project_start,
         planning_s,
-        advice.as_ref(),
+        advice.as_ref().map(|a| (a, guids.get(1..).unwrap_or(&[]))),
     );
     let report_path = out.join("report.html");
     report::write_report(&report_path, &data).map_err(Failure::internal)?;
@@ -572,7 +574,7 @@ fn advice(grid: &SiteGrid, fleet: &Fleet, trips: &[site::Trip], args: &Args) -> 
 
 /// One BCF topic per suggestion: what and where in the title, why and the measured effect in
 /// the description, the numbers as comments, the cells framed, the nearby elements selected
-/// (the site's when none is near), the changed layout as snapshot.
+/// (the site's when none is near), the changed layout with the cells framed as snapshot.
 fn suggestion_topics(grid: &SiteGrid, advice: &Advice, fallback: &[String]) -> Vec<Topic> {
     let scale = f64::from(grid.cost_scale);
     advice
@@ -586,8 +588,8 @@ fn suggestion_topics(grid: &SiteGrid, advice: &Advice, fallback: &[String]) -> V
                 components = fallback.to_vec();
             }
             let snapshot = match &s.change {
-                Some(change) => site::render_png(&change.apply(grid)),
-                None => site::render_png(grid),
+                Some(change) => site::render_png_highlighting(&change.apply(grid), &s.cells),
+                None => site::render_png_highlighting(grid, &s.cells),
             };
             let b = &s.before;
             let a = &s.after;
@@ -743,7 +745,8 @@ fn report_data(
     plan: &plan::Plan,
     project_start: PrimitiveDateTime,
     planning_s: f64,
-    advice: Option<&Advice>,
+    // The advice and the BCF topic GUIDs of its suggestions, in the same order.
+    advice: Option<(&Advice, &[String])>,
 ) -> ReportData {
     use crate::export::report::{GridView, Layer, MachineView, PointView};
     let layers = &grid.layers;
@@ -793,10 +796,11 @@ fn report_data(
         project_start: start,
         conflicts: conflict_view(&plan.stats, machines),
         suggestions: advice
-            .map(|a| {
+            .map(|(a, suggestion_guids)| {
                 a.suggestions
                     .iter()
-                    .map(|s| suggestion_view(s, grid))
+                    .zip(suggestion_guids)
+                    .map(|(s, guid)| suggestion_view(s, grid, guid))
                     .collect()
             })
             .unwrap_or_default(),
@@ -879,7 +883,11 @@ fn conflict_view(stats: &plan::Stats, machines: &[MachineTimetable]) -> report::
 }
 
 /// One suggestion as the report shows it: title, sentence, cells and the measured effects.
-fn suggestion_view(s: &Suggestion, grid: &SiteGrid) -> crate::export::report::SuggestionView {
+fn suggestion_view(
+    s: &Suggestion,
+    grid: &SiteGrid,
+    bcf_topic_guid: &str,
+) -> crate::export::report::SuggestionView {
     use crate::export::report::{Effect, SuggestionView};
     let scale = f64::from(grid.cost_scale);
     let effect = |label: &str, before: f64, after: f64, unit: &str| Effect {
@@ -916,7 +924,6 @@ fn suggestion_view(s: &Suggestion, grid: &SiteGrid) -> crate::export::report::Su
         sentence: s.sentence.clone(),
         cells: s.cells.clone(),
         effects,
-        // The BCF writer derives topic GUIDs internally and does not expose them yet.
-        bcf_topic_guid: String::new(),
+        bcf_topic_guid: bcf_topic_guid.to_string(),
     }
 }

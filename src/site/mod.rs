@@ -47,7 +47,7 @@ pub use output::{
     GRID_JSON_VERSION, grid_json, load_grid_json, mapping_csv, movingai_map, read_grid_json,
     write_all, write_atomic,
 };
-pub use picture::render_png;
+pub use picture::{render_png, render_png_highlighting};
 pub use rules::{
     DEFAULT_RULES, Decision, GridConfig, Ground, LayerValues, MatchContext, Role, Rule, RuleParams,
     Rules, Weights,

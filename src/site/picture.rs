@@ -26,6 +26,8 @@ const DANGER: Rgb = [230, 0, 0];
 const WHITE: Rgb = [255, 255, 255];
 const BLACK: Rgb = [0, 0, 0];
 const PAPER: Rgb = [245, 245, 240];
+/// The frame of highlighted cells (a BCF topic's cells): a colour no layer uses.
+const HIGHLIGHT: Rgb = [255, 0, 200];
 
 /// A 3×5 glyph: five rows of three bits, top row in the high bits.
 fn glyph(c: char) -> u16 {
@@ -187,6 +189,12 @@ impl Canvas {
 
 /// Renders the grid as a PNG image (bytes).
 pub fn render_png(grid: &SiteGrid) -> Vec<u8> {
+    render_png_highlighting(grid, &[])
+}
+
+/// Renders the grid as a PNG image (bytes) with `cells` (`[i, j]`, outside ones skipped) framed
+/// in a colour no layer uses: the snapshot of a BCF topic about those cells.
+pub fn render_png_highlighting(grid: &SiteGrid, cells: &[[u32; 2]]) -> Vec<u8> {
     let (gw, gh) = (grid.width as i64, grid.height as i64);
     // Cell size in pixels: the map fits in about 1400 px, each cell at least 2 px.
     let cp = (1400 / gw.max(gh)).clamp(2, 32);
@@ -262,6 +270,12 @@ pub fn render_png(grid: &SiteGrid) -> Vec<u8> {
         }
     }
     c.frame(mx - 1, my - 1, map_w + 2, map_h + 2, 1, BLACK);
+    for &[i, j] in cells {
+        if (i as usize) < grid.width && (j as usize) < grid.height {
+            let (x0, y0) = at(i64::from(i), i64::from(j));
+            c.frame(x0, y0, cp, cp, (cp / 5).max(2), HIGHLIGHT);
+        }
+    }
 
     // Logistic points: zone outlines, access cells, labels.
     for p in &grid.points {
@@ -395,6 +409,34 @@ mod tests {
                 panic!("{ch} and {other} look the same");
             }
         }
+    }
+
+    #[test]
+    fn highlighted_cells_are_framed_in_their_own_colour() {
+        use crate::site::{ImportOptions, Rules};
+        let products = crate::site::grid::tests::open_site();
+        let grid =
+            SiteGrid::build(&products, &Rules::builtin(), &ImportOptions::default()).unwrap();
+        let count = |png: &[u8]| {
+            let mut reader = png::Decoder::new(std::io::Cursor::new(png))
+                .read_info()
+                .unwrap();
+            let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+            let info = reader.next_frame(&mut buf).unwrap();
+            buf[..info.buffer_size()]
+                .chunks(3)
+                .filter(|px| *px == HIGHLIGHT)
+                .count()
+        };
+        assert_eq!(count(&render_png(&grid)), 0);
+        let one = count(&render_png_highlighting(&grid, &[[2, 1]]));
+        assert!(one > 0);
+        // A second cell adds its own frame; a cell outside the grid adds nothing.
+        assert!(count(&render_png_highlighting(&grid, &[[2, 1], [4, 3]])) > one);
+        assert_eq!(
+            count(&render_png_highlighting(&grid, &[[2, 1], [60, 1]])),
+            one
+        );
     }
 
     #[test]

@@ -122,6 +122,17 @@ pub struct Rect {
     pub max: [f64; 2],
 }
 
+/// The GUID each topic of `document` gets in the archive, in topic order (derived from the
+/// topic's position and content, so a report can link to a topic before or after writing).
+pub fn topic_guids(document: &BcfDocument) -> Vec<String> {
+    document
+        .topics
+        .iter()
+        .enumerate()
+        .map(|(index, topic)| TopicIds::new(index, topic).topic)
+        .collect()
+}
+
 /// Writes `document` as a BCF archive of `version` to `path`, atomically.
 ///
 /// # Errors
