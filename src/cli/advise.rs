@@ -133,16 +133,7 @@ fn inputs(args: &Args) -> anyhow::Result<(PathBuf, PathBuf)> {
     } else {
         args.input.clone()
     };
-    let fleet = match &args.fleet {
-        Some(fleet) => fleet.clone(),
-        None => model.with_extension("fleet.toml"),
-    };
-    if !fleet.is_file() {
-        return Err(anyhow!(
-            "no fleet file {} (pass one with --fleet FILE; docs/fleet.md describes the format)",
-            fleet.display()
-        ));
-    }
+    let fleet = super::run::fleet_file(args.fleet.as_deref(), &model)?;
     Ok((model, fleet))
 }
 

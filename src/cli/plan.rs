@@ -124,12 +124,7 @@ impl Stage {
                 dir.display()
             )));
         }
-        if !fleet_path.is_file() {
-            return Err(Failure::bad_input(anyhow!(
-                "no fleet file {} (pass one with --fleet FILE; docs/fleet.md describes the format)",
-                fleet_path.display()
-            )));
-        }
+        super::run::fleet_file(Some(fleet_path), dir).map_err(Failure::bad_input)?;
         let grid = site::load_grid_json(&grid_path).map_err(Failure::bad_input)?;
         let fleet = Fleet::load(fleet_path).map_err(Failure::bad_input)?;
         let trips = fleet.resolve(&grid).map_err(Failure::bad_input)?;

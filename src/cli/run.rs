@@ -351,17 +351,20 @@ fn inputs(args: &Args) -> anyhow::Result<(PathBuf, PathBuf)> {
         (Some(file), _) => file.clone(),
         (None, sample) => sample_path(sample.as_deref().unwrap_or(DEFAULT_SAMPLE))?,
     };
-    let fleet = match &args.fleet {
-        Some(fleet) => fleet.clone(),
-        None => model.with_extension("fleet.toml"),
-    };
+    let fleet = fleet_file(args.fleet.as_deref(), &model)?;
+    Ok((model, fleet))
+}
+
+/// The fleet file: the one given, else `MODEL.fleet.toml` beside the model; it must exist.
+pub(super) fn fleet_file(given: Option<&Path>, model: &Path) -> anyhow::Result<PathBuf> {
+    let fleet = given.map_or_else(|| model.with_extension("fleet.toml"), Path::to_path_buf);
     if !fleet.is_file() {
         return Err(anyhow!(
             "no fleet file {} (pass one with --fleet FILE; docs/fleet.md describes the format)",
             fleet.display()
         ));
     }
-    Ok((model, fleet))
+    Ok(fleet)
 }
 
 /// `ifc_samples/NAME.ifc`, in the working directory or in the source tree this binary was built from.
