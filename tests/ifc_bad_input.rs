@@ -246,3 +246,65 @@ fn a_directory_and_a_missing_file() {
         assert_eq!(output.status.code(), Some(2));
     }
 }
+
+/// A terrain whose triangles all cross each other (as in a TIN whose point list was scrambled).
+/// The fuzzer found such a file that spent minutes in one footprint union; the union now stops
+/// once its outline outgrows any real mesh's and the footprint falls back to the vertices' hull.
+#[test]
+fn a_scrambled_tin_opens_with_its_hull_as_footprint() {
+    // A fixed-seed LCG scatters 1,500 vertices over 600 m × 300 m; triangle k joins three of
+    // them far apart in the list, so nearly every triangle overlaps hundreds of others.
+    let mut state = 0x5eed_u64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let n = 1500;
+    let points: Vec<String> = (0..n)
+        .map(|_| {
+            format!(
+                "({:.3},{:.3},{:.3})",
+                600.0 * next(),
+                300.0 * next(),
+                5.0 * next()
+            )
+        })
+        .collect();
+    let triangles: Vec<String> = (0..n)
+        .map(|k| format!("({},{},{})", k + 1, (k + 500) % n + 1, (k + 1000) % n + 1))
+        .collect();
+    let terrain = format!(
+        "#40=IFCCARTESIANPOINTLIST3D(({}),$);\n\
+         #41=IFCTRIANGULATEDFACESET(#40,$,$,({}),$);\n\
+         #42=IFCSHAPEREPRESENTATION(#30,'Body','Tessellation',(#41));\n\
+         #43=IFCPRODUCTDEFINITIONSHAPE($,$,(#42));\n\
+         #44=IFCGEOGRAPHICELEMENT('2YvctVUKr0kugbFTf53O9L',$,'terrain',$,$,#12,#43,$,.TERRAIN.);\n",
+        points.join(","),
+        triangles.join(",")
+    );
+    let text = edited(
+        "#30=IFCGEOMETRICREPRESENTATIONCONTEXT",
+        &format!("{terrain}#30=IFCGEOMETRICREPRESENTATIONCONTEXT"),
+    )
+    .replace(".MILLI.,", "$,");
+    let model = Model::from_bytes(text.as_bytes(), Path::new("scrambled.ifc")).expect("opens");
+    let terrain = model.product(EntityId(44)).expect("terrain product");
+    let rect = terrain
+        .shape
+        .footprint
+        .bounding_rect()
+        .expect("a footprint");
+    assert!(rect.width() > 500.0 && rect.height() > 250.0, "{rect:?}");
+    assert_eq!(
+        terrain.shape.footprint.0.len(),
+        1,
+        "the hull is one polygon"
+    );
+    assert_eq!(
+        terrain.shape.triangles.len(),
+        n,
+        "the terrain keeps its triangles"
+    );
+}

@@ -33,10 +33,19 @@ const TERRAIN_CLASSES: [&str; 3] = ["IfcSite", "IfcGeographicElement", "IfcGeote
 /// Most plan triangles unioned into one footprint; larger meshes get their vertex hull.
 const MAX_UNION_TRIANGLES: usize = 5_000;
 
+/// Most outline vertices the partial unions of one footprint may hold; beyond it the footprint
+/// is the vertices' hull.
+const MAX_UNION_VERTICES: usize = 50_000;
+
 /// Most nodes walked when collecting a representation's points for the fallback hull.
 const FALLBACK_WALK_LIMIT: usize = 200_000;
 
 /// Builds one [`Product`] per IfcProduct, in file order.
+///
+/// After meshing, each product (footprint union, psets, classifications, materials) is
+/// assembled on all cores in chunks of consecutive products; every worker has its own builder
+/// and pset cache, and the warnings are merged back in product order, so the result does not
+/// depend on the number of threads.
 pub(crate) fn build_products(
     b: &mut Builder<'_>,
     relations: &Relations,
@@ -45,80 +54,92 @@ pub(crate) fn build_products(
     let ids = b.product_ids();
     let raw_ids: Vec<u32> = ids.iter().map(|id| id.0).collect();
     let geometries = step::mesh_products(b.bytes, b.spans(), &raw_ids, metres_per_unit);
-    // Unions are the costly part of the shapes; compute them on all cores, in product order.
-    let unions = map_chunks(
-        geometries.len(),
+    let shared: &Builder<'_> = b;
+    let assembled = map_chunks(
+        ids.len(),
         8,
-        || (),
-        |(), range| {
-            geometries[range]
-                .iter()
-                .map(|g| union_of_triangles(&g.vertices, &g.triangles))
+        || (shared.fork(), PsetCache::default()),
+        |(worker, cache), range| {
+            range
+                .map(|k| {
+                    let product = assemble(
+                        worker,
+                        cache,
+                        relations,
+                        ids[k],
+                        &geometries[k],
+                        metres_per_unit,
+                    );
+                    (product, std::mem::take(&mut worker.warnings))
+                })
                 .collect()
         },
     );
-    let mut cache = PsetCache::default();
     let mut products = Vec::with_capacity(ids.len());
-    for ((id, geometry), union) in ids.into_iter().zip(geometries).zip(unions) {
-        let entity = b.decode_required(id)?;
-        let text_of = |name: &str| {
-            b.attr_index(&entity.class, name)
-                .and_then(|i| entity.text(i))
-                .map(str::to_string)
-        };
-        let long_name = text_of("LongName");
-        let object_type = text_of("ObjectType");
-        let predefined_type = b
-            .attr_index(&entity.class, "PredefinedType")
-            .and_then(|i| entity.get(i).as_enum())
-            .map(str::to_string);
-        let representation = b
-            .attr_index(&entity.class, "Representation")
-            .and_then(|i| entity.ref_at(i));
-        let class_path = b.class_path(id).to_vec();
-        let is_terrain = class_path
-            .iter()
-            .any(|c| TERRAIN_CLASSES.contains(&c.as_str()));
-        let shape = shape(
-            b,
-            id,
-            representation,
-            geometry,
-            union,
-            is_terrain,
-            metres_per_unit,
-        )?;
-        products.push(Product {
-            id,
-            class: entity.class.clone(),
-            class_path,
-            global_id: entity.text(0).unwrap_or("").to_string(),
-            name: entity.text(2).map(str::to_string),
-            long_name,
-            description: entity.text(3).map(str::to_string),
-            object_type,
-            predefined_type,
-            property_sets: relations::property_sets(b, relations, &mut cache, id, metres_per_unit),
-            classifications: relations::classifications(b, relations, id),
-            materials: relations::materials(b, relations, id),
-            parent: relations.parent_of(id),
-            shape,
-        });
+    for (product, warnings) in assembled {
+        b.warnings.extend(warnings);
+        products.push(product?);
     }
     Ok(products)
+}
+
+/// One product: its attributes, relationships and shape.
+fn assemble(
+    b: &mut Builder<'_>,
+    cache: &mut PsetCache,
+    relations: &Relations,
+    id: EntityId,
+    geometry: &ProductGeometry,
+    metres_per_unit: f64,
+) -> Result<Product, IfcError> {
+    let entity = b.decode_required(id)?;
+    let text_of = |name: &str| {
+        b.attr_index(&entity.class, name)
+            .and_then(|i| entity.text(i))
+            .map(str::to_string)
+    };
+    let long_name = text_of("LongName");
+    let object_type = text_of("ObjectType");
+    let predefined_type = b
+        .attr_index(&entity.class, "PredefinedType")
+        .and_then(|i| entity.get(i).as_enum())
+        .map(str::to_string);
+    let representation = b
+        .attr_index(&entity.class, "Representation")
+        .and_then(|i| entity.ref_at(i));
+    let class_path = b.class_path(id).to_vec();
+    let is_terrain = class_path
+        .iter()
+        .any(|c| TERRAIN_CLASSES.contains(&c.as_str()));
+    let shape = shape(b, id, representation, geometry, is_terrain, metres_per_unit)?;
+    Ok(Product {
+        id,
+        class: entity.class.clone(),
+        class_path,
+        global_id: entity.text(0).unwrap_or("").to_string(),
+        name: entity.text(2).map(str::to_string),
+        long_name,
+        description: entity.text(3).map(str::to_string),
+        object_type,
+        predefined_type,
+        property_sets: relations::property_sets(b, relations, cache, id, metres_per_unit),
+        classifications: relations::classifications(b, relations, id),
+        materials: relations::materials(b, relations, id),
+        parent: relations.parent_of(id),
+        shape,
+    })
 }
 
 fn shape(
     b: &mut Builder<'_>,
     id: EntityId,
     representation: Option<EntityId>,
-    geometry: ProductGeometry,
-    union: MultiPolygon<f64>,
+    geometry: &ProductGeometry,
     is_terrain: bool,
     metres_per_unit: f64,
 ) -> Result<Shape, IfcError> {
-    let transform = match geometry.placement {
-        Some(Ok(m)) => Some(m),
+    let transform = match &geometry.placement {
+        Some(Ok(m)) => Some(*m),
         Some(Err(reason)) => {
             b.warn(
                 Some(id),
@@ -152,7 +173,7 @@ fn shape(
     }
     if !geometry.triangles.is_empty() {
         shape.z_range = z_range(geometry.vertices.iter());
-        shape.footprint = union;
+        shape.footprint = union_of_triangles(&geometry.vertices, &geometry.triangles);
         shape.source = ShapeSource::Mesh;
         if shape.footprint.0.is_empty() {
             // Only vertical faces (a wall face, a plate standing up): its hull is the footprint.
@@ -170,6 +191,7 @@ fn shape(
     }
     let reason = geometry
         .mesh_error
+        .clone()
         .unwrap_or_else(|| "the mesher produced no triangles".into());
     let points = representation_points(
         b,
@@ -239,26 +261,73 @@ fn z_range<'a>(points: impl Iterator<Item = &'a [f64; 3]>) -> Option<(f64, f64)>
 fn union_of_triangles(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> MultiPolygon<f64> {
     // Below this plan area (m²) a triangle is a vertical face seen edge-on.
     const MIN_AREA: f64 = 1e-8;
+    // Plan triangles equal to this resolution (m) are one: the top and bottom caps of an
+    // extruded solid project onto the same triangles, which halves the union's input.
+    const SAME_POINT: f64 = 1e-4;
+    let key = |p: [f64; 3]| {
+        (
+            (p[0] / SAME_POINT).round() as i64,
+            (p[1] / SAME_POINT).round() as i64,
+        )
+    };
+    let mut seen = rustc_hash::FxHashSet::default();
     let polygons: Vec<Polygon<f64>> = triangles
         .iter()
         .filter_map(|t| {
             let [a, b, c] = t.map(|i| vertices[i as usize]);
             let twice_area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
-            (twice_area.abs() / 2.0 > MIN_AREA).then(|| {
-                // Top and bottom faces of a solid project with opposite windings; under a
-                // non-zero fill rule they would cancel, so every triangle is made counter-clockwise.
-                let (b, c) = if twice_area > 0.0 { (b, c) } else { (c, b) };
-                let ring = [a, b, c, a].map(|p| Coord { x: p[0], y: p[1] });
-                Polygon::new(LineString::from(ring.to_vec()), Vec::new())
-            })
+            if twice_area.abs() / 2.0 <= MIN_AREA {
+                return None;
+            }
+            let mut corners = [key(a), key(b), key(c)];
+            corners.sort_unstable();
+            if !seen.insert(corners) {
+                return None;
+            }
+            // Top and bottom faces of a solid project with opposite windings; under a
+            // non-zero fill rule they would cancel, so every triangle is made counter-clockwise.
+            let (b, c) = if twice_area > 0.0 { (b, c) } else { (c, b) };
+            let ring = [a, b, c, a].map(|p| Coord { x: p[0], y: p[1] });
+            Some(Polygon::new(LineString::from(ring.to_vec()), Vec::new()))
         })
         .collect();
     // The union costs superlinear time: one 1.7 MB wall (corpus file 450) took 20 s. Beyond this
-    // many triangles the caller falls back to the hull of the vertices.
+    // many distinct triangles the caller falls back to the hull of the vertices.
     if polygons.is_empty() || polygons.len() > MAX_UNION_TRIANGLES {
         return MultiPolygon(Vec::new());
     }
-    geo::unary_union(&polygons)
+    bounded_union(&polygons).unwrap_or_else(|| MultiPolygon(Vec::new()))
+}
+
+/// The union of `polygons`, merged pairwise from small groups up, or `None` (the caller then
+/// falls back to the hull) as soon as the partial results hold more than
+/// [`MAX_UNION_VERTICES`]. Triangles that cross each other (a scrambled TIN: the fuzzer found
+/// one that took minutes in a single `unary_union`) make the outline grow with every
+/// intersection, so the bound stops the work early; real meshes stay far below it, since the
+/// union of triangles sharing edges keeps only the outline.
+fn bounded_union(polygons: &[Polygon<f64>]) -> Option<MultiPolygon<f64>> {
+    use geo::{BooleanOps, CoordsIter};
+    const GROUP: usize = 32;
+    let within_bound = |level: &[MultiPolygon<f64>]| {
+        level.iter().map(CoordsIter::coords_count).sum::<usize>() <= MAX_UNION_VERTICES
+    };
+    let mut level: Vec<MultiPolygon<f64>> = polygons.chunks(GROUP).map(geo::unary_union).collect();
+    while level.len() > 1 {
+        if !within_bound(&level) {
+            return None;
+        }
+        let mut merged = Vec::with_capacity(level.len().div_ceil(2));
+        let mut parts = level.into_iter();
+        while let Some(a) = parts.next() {
+            merged.push(match parts.next() {
+                Some(b) => a.union(&b),
+                None => a,
+            });
+        }
+        level = merged;
+    }
+    let union = level.pop()?;
+    within_bound(std::slice::from_ref(&union)).then_some(union)
 }
 
 fn hull<'a>(points: impl Iterator<Item = &'a [f64; 3]>) -> MultiPolygon<f64> {

@@ -397,9 +397,19 @@ impl Builder<'_> {
 
     /// Whether `class` is `parent` or one of its subtypes.
     pub fn is_subtype(&self, class: &str, parent: &str) -> bool {
-        self.facts
-            .class_path(class)
-            .is_some_and(|path| path.iter().any(|c| c.eq_ignore_ascii_case(parent)))
+        self.facts.is_subtype(class, parent)
+    }
+
+    /// A builder over the same file with no warnings of its own, for one worker thread; its
+    /// warnings are appended to this one's by the caller, in product order.
+    pub fn fork(&self) -> Builder<'_> {
+        Builder {
+            path: self.path,
+            bytes: self.bytes,
+            index: self.index,
+            facts: self.facts,
+            warnings: Vec::new(),
+        }
     }
 
     /// The class and supertypes of instance `id`.

@@ -119,6 +119,12 @@ impl SchemaFacts {
         Some(path)
     }
 
+    /// Whether `class` is `parent` or one of its subtypes (case-insensitive); allocates nothing,
+    /// because the per-property unit checks ask it several times per property.
+    pub fn is_subtype(self, class: &str, parent: &str) -> bool {
+        self.0.is_subtype_of(class, parent)
+    }
+
     /// The attribute names of `class` in STEP order (inherited first).
     pub fn attribute_names(self, class: &str) -> Option<&'static [&'static str]> {
         self.0.attribute_names(class)
