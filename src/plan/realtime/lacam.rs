@@ -104,7 +104,10 @@ pub(super) fn search(instance: &Instance, clock: &Clock, max_nodes: u64, rng: &m
         let Some(next) = pibt.successor(instance, &node.config, &node.order, &low, rng) else {
             continue;
         };
-        if explored.contains_key(&next) {
+        // LaCAM*'s re-insertion: a configuration met again is searched from again, which gets
+        // the search out of dead ends much sooner than skipping it (completeness is unchanged).
+        if let Some(&known) = explored.get(&next) {
+            open.push(known);
             continue;
         }
         let priorities: Box<[f32]> = node
@@ -274,7 +277,14 @@ impl Pibt {
             );
         }
         candidates[..count].sort_unstable();
-        for &(cost, _, _, cell) in &candidates[..count] {
+        // The swap technique (Okumura 2023, LaCAM*): when two agents must pass each other in a
+        // corridor, the one in front backs off to a place where they can pass and pulls the
+        // other after it, instead of both pushing head-on for ever.
+        let partner = self.swap_partner(instance, config, agent, candidates[0].3);
+        if partner.is_some() {
+            candidates[..count].reverse();
+        }
+        for (k, &(cost, _, _, cell)) in candidates[..count].iter().enumerate() {
             if cost == u64::MAX || self.next_at[cell.idx()] != NONE {
                 continue;
             }
@@ -291,11 +301,118 @@ impl Pibt {
             {
                 continue;
             }
+            if let Some(puller) = partner
+                && k == 0
+                && self.next[puller as usize] == UNSET
+                && self.next_at[here.idx()] == NONE
+            {
+                self.claim(here, puller);
+            }
             return true;
         }
         self.claim(here, agent);
         false
     }
+
+    /// The agent `agent` should swap places with, if a swap is both needed and possible: the
+    /// agent on its best next cell, or one behind it that it is blocking.
+    fn swap_partner(
+        &self,
+        instance: &Instance,
+        config: &[CellId],
+        agent: u32,
+        best: CellId,
+    ) -> Option<u32> {
+        let here = config[agent as usize];
+        if best == here {
+            return None;
+        }
+        let ahead = self.now[best.idx()];
+        if ahead != NONE
+            && self.next[ahead as usize] == UNSET
+            && self.swap_required(instance, agent, ahead, here, best)
+            && self.swap_possible(instance, best, here)
+        {
+            return Some(ahead);
+        }
+        instance.grid().neighbours(here).iter().find_map(|&u| {
+            let behind = self.now[u.idx()];
+            (behind != NONE
+                && u != best
+                && self.swap_required(instance, behind, agent, here, best)
+                && self.swap_possible(instance, best, here))
+            .then_some(behind)
+        })
+    }
+
+    /// Simulates `pusher` (at `pusher_at`) pushing `puller` (at `puller_at`) down a corridor:
+    /// true when the corridor never widens before the pusher is past, so they must swap.
+    fn swap_required(
+        &self,
+        instance: &Instance,
+        pusher: u32,
+        puller: u32,
+        pusher_at: CellId,
+        puller_at: CellId,
+    ) -> bool {
+        let h = |a: u32, c: CellId| instance.h(a as usize, c).unwrap_or(u64::MAX / 4);
+        let (mut back, mut front) = (pusher_at, puller_at);
+        while h(pusher, front) < h(pusher, back) {
+            match self.way_on(instance, back, front) {
+                WayOn::Wide => return false,
+                WayOn::DeadEnd => break,
+                WayOn::Single(next) => (back, front) = (front, next),
+            }
+        }
+        h(puller, back) < h(puller, front)
+            && (h(pusher, back) == 0 || h(pusher, front) < h(pusher, back))
+    }
+
+    /// Simulates pulling from `puller_at` away from `pusher_at`: true when the corridor widens
+    /// somewhere, so the two can pass there.
+    fn swap_possible(&self, instance: &Instance, pusher_at: CellId, puller_at: CellId) -> bool {
+        let (mut back, mut front) = (pusher_at, puller_at);
+        // A corridor cannot be longer than the grid; the bound guards against rings.
+        for _ in 0..instance.grid().n_cells() {
+            if front == pusher_at {
+                return false;
+            }
+            match self.way_on(instance, back, front) {
+                WayOn::Wide => return true,
+                WayOn::DeadEnd => return false,
+                WayOn::Single(next) => (back, front) = (front, next),
+            }
+        }
+        false
+    }
+
+    /// Where a walk from `back` through `front` can go on: the cells next to `front`, other than
+    /// `back` and dead ends where a machine already sits at its goal.
+    fn way_on(&self, instance: &Instance, back: CellId, front: CellId) -> WayOn {
+        let grid = instance.grid();
+        let mut onward = grid.neighbours(front).iter().filter(|&&u| {
+            let there = self.now[u.idx()];
+            let parked = grid.neighbours(u).len() == 1
+                && there != NONE
+                && instance.goal(there as usize) == u;
+            u != back && !parked
+        });
+        match (onward.next(), onward.next()) {
+            (None, _) => WayOn::DeadEnd,
+            (Some(&next), None) => WayOn::Single(next),
+            (Some(_), Some(_)) => WayOn::Wide,
+        }
+    }
+}
+
+/// How a corridor walk goes on from a cell.
+enum WayOn {
+    /// Two or more ways: agents can pass here.
+    Wide,
+    /// Exactly one way on.
+    Single(CellId),
+    /// No way on.
+    DeadEnd,
 }
 
 /// True when going from `from` to `to` has no vertex or swap conflict; `scratch` is a per-cell

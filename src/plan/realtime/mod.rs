@@ -2,14 +2,17 @@
 //! the plan it got.
 //!
 //! [`solve`] runs a pipeline against one [`RealtimeOptions::deadline`]:
-//! 1. optimal CBS ([`crate::plan::solve`]) for a share of the deadline ([`RealtimeOptions::cbs_share`]);
-//!    when it finishes, that optimal plan is the answer;
-//! 2. otherwise the paper's real-time [`Strategy`]s (Xiang et al. 2021): each orders the
+//! 1. a complete plan first, fast: prioritised planning in the first strategy's order for a
+//!    tenth of the deadline, and when that fails (it is incomplete) LaCAM with PIBT
+//!    (`lacam.rs`), a complete configuration search that finds a plan whenever one exists;
+//! 2. optimal CBS ([`crate::plan::solve`]) until its share of the deadline
+//!    ([`RealtimeOptions::cbs_share`], counted from the start); when it finishes, that optimal
+//!    plan is the answer;
+//! 3. otherwise the paper's other real-time [`Strategy`]s (Xiang et al. 2021): each orders the
 //!    machines into those that move first and those held back at their starts, and prioritised
-//!    planning plans them in that order (`strategy.rs`, `prioritized.rs`); the cheapest plan wins;
-//! 3. when prioritised planning fails (it is incomplete), LaCAM with PIBT (`lacam.rs`), a
-//!    complete configuration search, finds a plan whenever one exists;
-//! 4. large neighbourhood search (`lns.rs`) improves the plan until the deadline.
+//!    planning plans them in that order (`strategy.rs`, `prioritized.rs`); the cheapest plan so
+//!    far wins;
+//! 4. large neighbourhood search (`lns.rs`) improves it until the deadline.
 //!
 //! Main types: [`RealtimeOptions`], [`RealtimePlan`] (a [`Plan`] plus an [`AgentOutcome`] per
 //! machine, the [`Method`] and the anytime history), [`Strategy`].
@@ -35,13 +38,27 @@ use clock::Clock;
 use rng::Rng;
 use space_time::{SpaceTimeAstar, path_cost};
 
-/// A strategy's plan: its sum of costs, the paths, the strategy, the reasons, who was held back.
-type Candidate = (u64, Vec<Vec<CellId>>, Strategy, Vec<String>, Vec<bool>);
+/// A complete plan before improvement.
+struct Candidate {
+    /// Its sum of costs.
+    soc: u64,
+    /// Every agent's path.
+    paths: Vec<Vec<CellId>>,
+    /// How it was found.
+    method: Method,
+    /// Per agent, why it moves when it does.
+    reasons: Vec<String>,
+    /// Per agent, whether it was held back.
+    held: Vec<bool>,
+}
 
 /// Above this many machines a deadline run skips CBS (its root alone may overrun the deadline).
 const CBS_MAX_AGENTS: usize = 300;
 
-/// The share of the deadline prioritised planning may use before LaCAM takes over.
+/// The share of the deadline the first prioritised planning may use before LaCAM takes over.
+const FIRST_PLAN_SHARE: f64 = 0.1;
+
+/// The point of the deadline by which the other strategies' prioritised planning must finish.
 const PRIORITIZED_SHARE: f64 = 0.6;
 
 /// One of the paper's four real-time strategies: which machines move first.
@@ -169,7 +186,7 @@ impl RealtimeOptions {
     }
 }
 
-/// Which method produced the first complete plan.
+/// Which method produced the plan the answer was made from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
@@ -177,7 +194,7 @@ pub enum Method {
     Cbs,
     /// Prioritised planning in the order of a strategy.
     Prioritized(Strategy),
-    /// LaCAM with PIBT, after prioritised planning failed.
+    /// LaCAM with PIBT, after the first prioritised planning failed.
     Lacam,
 }
 
@@ -218,7 +235,8 @@ pub struct RealtimePlan {
     pub complete: bool,
     /// Per machine, in input order.
     pub outcomes: Vec<AgentOutcome>,
-    /// The method of the first complete plan.
+    /// The method of the plan the answer was made from (CBS, or the cheapest of the first
+    /// plans that LNS then improved).
     pub method: Method,
     /// Seconds to the first plan.
     pub first_solution_s: f64,
@@ -255,32 +273,6 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
     let mut lower_bound: u64 = (0..instance.n_agents())
         .map(|i| instance.single_agent_cost(i))
         .sum();
-
-    if let Some(found) = run_cbs(instance, options, &clock)? {
-        match found {
-            Ok(plan) => {
-                let soc = plan.soc;
-                return Ok(RealtimePlan {
-                    outcomes: vec![
-                        planned(
-                            "planned optimally by CBS together with every other machine"
-                        );
-                        instance.n_agents()
-                    ],
-                    plan,
-                    complete: true,
-                    method: Method::Cbs,
-                    first_solution_s: clock.elapsed_s(),
-                    first_soc: soc,
-                    iterations: 0,
-                    improvements: Vec::new(),
-                    runtime_s: clock.elapsed_s(),
-                });
-            }
-            Err(bound) => lower_bound = lower_bound.max(bound),
-        }
-    }
-
     let mut astar = SpaceTimeAstar::default();
     let mut rng = Rng::new(options.seed);
     let initial = strategy::independent_paths(instance);
@@ -288,48 +280,35 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
         Some(s) => vec![s],
         None => Strategy::ALL.to_vec(),
     };
-    let mut best: Option<Candidate> = None;
-    // Prioritised planning may use 60 % of the time, leaving the rest to LaCAM should it fail;
-    // once one strategy has a plan, the others only start in the first half.
-    let pp_clock = clock.part(PRIORITIZED_SHARE);
-    for strategy in strategies {
-        if best.is_some() && clock.part(0.5).out() {
-            break;
-        }
-        let order = strategy::order(strategy, instance, &initial, &mut rng);
-        if let Some(paths) = prioritized::plan(instance, &order, &mut astar, &pp_clock) {
-            let soc: u64 = paths
-                .iter()
-                .enumerate()
-                .map(|(i, p)| path_cost(instance, i, p))
-                .sum();
-            if best.as_ref().is_none_or(|b| soc < b.0) {
-                let mut held = vec![false; instance.n_agents()];
-                for &a in &order.held {
-                    held[a] = true;
-                }
-                best = Some((soc, paths, strategy, order.reasons, held));
-            }
-        }
-    }
-    let (paths, method, reasons, held) = match best {
-        Some((_, paths, strategy, reasons, held)) => {
-            (paths, Method::Prioritized(strategy), reasons, held)
-        }
+
+    // 1. A complete plan first, fast: prioritised planning in the first strategy's order for a
+    // small share of the deadline, LaCAM (complete) when that fails.
+    let first = prioritized_candidate(
+        instance,
+        strategies[0],
+        &initial,
+        &mut astar,
+        &mut rng,
+        &clock.part(FIRST_PLAN_SHARE),
+    );
+    let mut best = match first {
+        Some(found) => found,
         None => match lacam::search(instance, &clock, options.max_lacam_nodes, &mut rng) {
             lacam::Outcome::Solved(configs) => {
+                let paths = lacam::paths(&configs);
                 let reasons = vec![
                     "planned with all others by configuration search (LaCAM): prioritised planning \
                      found no plan"
                         .to_string();
                     instance.n_agents()
                 ];
-                (
-                    lacam::paths(&configs),
-                    Method::Lacam,
+                Candidate {
+                    soc: soc_of(instance, &paths),
+                    paths,
+                    method: Method::Lacam,
                     reasons,
-                    vec![false; instance.n_agents()],
-                )
+                    held: vec![false; instance.n_agents()],
+                }
             }
             lacam::Outcome::Infeasible => return Err(PlanError::Infeasible),
             lacam::Outcome::Partial(configs) => {
@@ -343,6 +322,53 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
         },
     };
     let first_solution_s = clock.elapsed_s();
+    let first_soc = best.soc;
+
+    // 2. Optimal CBS within its share of the deadline (counted from the start).
+    if let Some(found) = run_cbs(instance, options, &clock)? {
+        match found {
+            Ok(plan) => {
+                return Ok(RealtimePlan {
+                    outcomes: vec![
+                        planned(
+                            "planned optimally by CBS together with every other machine"
+                        );
+                        instance.n_agents()
+                    ],
+                    plan,
+                    complete: true,
+                    method: Method::Cbs,
+                    first_solution_s,
+                    first_soc,
+                    iterations: 0,
+                    improvements: Vec::new(),
+                    runtime_s: clock.elapsed_s(),
+                });
+            }
+            Err(bound) => lower_bound = lower_bound.max(bound),
+        }
+    }
+
+    // 3. The other strategies, while in the first half of the deadline; the cheapest plan wins.
+    let pp_clock = clock.part(PRIORITIZED_SHARE);
+    for &strategy in &strategies[1..] {
+        if clock.part(0.5).out() {
+            break;
+        }
+        if let Some(found) = prioritized_candidate(
+            instance, strategy, &initial, &mut astar, &mut rng, &pp_clock,
+        ) && found.soc < best.soc
+        {
+            best = found;
+        }
+    }
+    let Candidate {
+        paths,
+        method,
+        reasons,
+        held,
+        ..
+    } = best;
     let mut search = lns::Lns::new(instance, paths, options.neighbourhood, astar, options.seed);
     let first_soc = search.soc();
     let iterations_cap = match (options.deadline, options.max_iterations) {
@@ -390,6 +416,38 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
         improvements,
         runtime_s: clock.elapsed_s(),
     })
+}
+
+/// Prioritised planning in the order of `strategy`; `None` when it fails or the clock runs out.
+fn prioritized_candidate(
+    instance: &Instance,
+    strategy: Strategy,
+    initial: &[Vec<CellId>],
+    astar: &mut SpaceTimeAstar,
+    rng: &mut Rng,
+    clock: &Clock,
+) -> Option<Candidate> {
+    let order = strategy::order(strategy, instance, initial, rng);
+    let paths = prioritized::plan(instance, &order, astar, clock)?;
+    let mut held = vec![false; instance.n_agents()];
+    for &a in &order.held {
+        held[a] = true;
+    }
+    Some(Candidate {
+        soc: soc_of(instance, &paths),
+        paths,
+        method: Method::Prioritized(strategy),
+        reasons: order.reasons,
+        held,
+    })
+}
+
+fn soc_of(instance: &Instance, paths: &[Vec<CellId>]) -> u64 {
+    paths
+        .iter()
+        .enumerate()
+        .map(|(i, p)| path_cost(instance, i, p))
+        .sum()
 }
 
 fn planned(reason: &str) -> AgentOutcome {
