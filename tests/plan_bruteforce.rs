@@ -155,6 +155,88 @@ fn case() -> impl Strategy<Value = Case> {
     )
 }
 
+/// Maps where rectangle and corridor conflicts happen: an open room (3–5 × 3–5) or two end
+/// columns joined by one-cell-wide corridors (5–7 × 3), with a few random cells opened or
+/// closed, random costs 1–5 or uniform, and 2–3 agents placed to cross.
+fn shaped_case() -> impl Strategy<Value = Case> {
+    (
+        any::<bool>(),
+        3u32..=5,
+        3u32..=5,
+        5u32..=7,
+        2usize..=3,
+        any::<bool>(),
+    )
+        .prop_flat_map(|(open, w_open, h_open, w_corr, n_agents, uniform)| {
+            let (width, height) = if open { (w_open, h_open) } else { (w_corr, 3) };
+            let cells = (width * height) as usize;
+            let base: Vec<bool> = (0..cells as u32)
+                .map(|i| {
+                    let (x, y) = (i % width, i / width);
+                    open || x == 0 || x == width - 1 || y == 1
+                })
+                .collect();
+            let flips =
+                proptest::collection::vec(prop_oneof![9 => Just(false), 1 => Just(true)], cells);
+            let weights = proptest::collection::vec(1u32..=5, cells);
+            let order = Just((0..cells as u32).collect::<Vec<_>>()).prop_shuffle();
+            let priorities = proptest::collection::vec(1u32..=3, n_agents);
+            (flips, weights, order, priorities).prop_map(
+                move |(flips, weights, order, priorities)| {
+                    let costs: Vec<Option<u32>> = (0..cells)
+                        .map(|i| {
+                            (base[i] != flips[i]).then_some(if uniform { 1 } else { weights[i] })
+                        })
+                        .collect();
+                    let free: Vec<u32> = order
+                        .into_iter()
+                        .filter(|&i| costs[i as usize].is_some())
+                        .collect();
+                    let cell = |i: u32| Cell::new(i % width, i / width);
+                    let n = n_agents.min(free.len() / 2);
+                    let agents = (0..n)
+                        .map(|i| {
+                            let mut agent = Agent::new(
+                                format!("a{i}"),
+                                cell(free[i]),
+                                cell(free[2 * n - 1 - i]),
+                            );
+                            agent.priority = if uniform { 1 } else { priorities[i] };
+                            agent
+                        })
+                        .collect();
+                    Case {
+                        width,
+                        height,
+                        costs,
+                        agents,
+                    }
+                },
+            )
+        })
+}
+
+/// Plain CBS with only rectangle reasoning, only corridor reasoning, each with conflict
+/// prioritisation (the MDD-classified path), or every technique on.
+fn symmetry_options(which: usize) -> Options {
+    let mut options = Options::plain();
+    match which {
+        0 => options.rectangle_reasoning = true,
+        1 => options.corridor_reasoning = true,
+        2 => {
+            options.rectangle_reasoning = true;
+            options.prioritize_conflicts = true;
+        }
+        3 => {
+            options.corridor_reasoning = true;
+            options.prioritize_conflicts = true;
+            options.heuristic = HighLevelHeuristic::Cg;
+        }
+        _ => options = Options::default(),
+    }
+    options
+}
+
 fn instance(case: &Case) -> Option<Instance> {
     let grid = Grid::new(case.width, case.height, case.costs.clone()).ok()?;
     Instance::new(grid, case.agents.clone()).ok()
@@ -260,4 +342,90 @@ proptest! {
             Budget::MustSolve,
         )?;
     }
+}
+
+proptest! {
+    // The joint-state brute force is dearer on these maps (up to 25 cells, 3 agents).
+    #![proptest_config(ProptestConfig {
+        cases: 600,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(5),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn symmetry_reasoning_is_optimal_on_random_maps(case in case(), which in 0usize..5) {
+        check(&case, &symmetry_options(which), 1.0, Budget::MayHalt)?;
+    }
+
+    #[test]
+    fn symmetry_reasoning_is_optimal_on_rooms_and_corridors(case in shaped_case(), which in 0usize..5) {
+        check(&case, &symmetry_options(which), 1.0, Budget::MayHalt)?;
+    }
+
+    // Agents starting inside a corridor (no corridor split applies there) can still exhaust
+    // focal search's budget; it must then report a sound lower bound.
+    #[test]
+    fn focal_search_with_symmetry_stays_within_its_bound(case in shaped_case()) {
+        check(
+            &case,
+            &Options::default().with_suboptimality(1.5),
+            1.5,
+            Budget::MayHalt,
+        )?;
+    }
+}
+
+/// A start and a goal as `(x, y)` pairs.
+type Task = ((u32, u32), (u32, u32));
+
+/// Solves `map` with `options`, checks the brute-force optimum and the validator, and returns
+/// the plan's statistics.
+fn solve_hand_made(map: &str, agents: &[Task], options: &Options) -> plan::Stats {
+    let grid = Grid::from_ascii(map).unwrap();
+    let agents: Vec<Agent> = agents
+        .iter()
+        .enumerate()
+        .map(|(i, &((sx, sy), (gx, gy)))| {
+            Agent::new(format!("a{i}"), Cell::new(sx, sy), Cell::new(gx, gy))
+        })
+        .collect();
+    let (width, height) = (grid.width(), grid.height());
+    let costs: Vec<Option<u32>> = (0..height)
+        .flat_map(|y| (0..width).map(move |x| Cell::new(x, y)))
+        .map(|c| grid.id(c).and_then(|id| grid.cost(id)))
+        .collect();
+    let optimum = brute_force(width, height, &costs, &agents).unwrap();
+    let instance = Instance::new(grid, agents).unwrap();
+    let plan = plan::solve(&instance, options).unwrap();
+    assert_eq!(plan.soc, optimum);
+    assert_eq!(plan::validate(&instance, &plan.paths).unwrap().soc, optimum);
+    plan.stats
+}
+
+#[test]
+fn rectangle_reasoning_fires_in_an_open_room() {
+    // Both start on one anti-diagonal and head south-east; their cost-optimal paths cross
+    // inside the 3 x 3 rectangle between (2, 2) and (4, 4) in many symmetric ways.
+    let map = ".....\n.....\n.....\n.....\n.....";
+    let agents = [((0, 2), (4, 3)), ((2, 0), (3, 4))];
+    for options in [symmetry_options(0), symmetry_options(2), Options::default()] {
+        let stats = solve_hand_made(map, &agents, &options);
+        assert!(stats.rectangle_splits > 0, "{options:?}: {stats:?}");
+    }
+    let plain = solve_hand_made(map, &agents, &Options::plain());
+    assert_eq!(plain.rectangle_splits, 0);
+}
+
+#[test]
+fn corridor_reasoning_fires_in_a_corridor() {
+    // Two agents cross a five-cell corridor in opposite directions: one must let the other
+    // through, which plain CBS learns one vertex constraint at a time.
+    let map = "..#####..\n.........\n..#####..";
+    let agents = [((0, 0), (8, 2)), ((8, 0), (0, 2))];
+    for options in [symmetry_options(1), symmetry_options(3), Options::default()] {
+        let stats = solve_hand_made(map, &agents, &options);
+        assert!(stats.corridor_splits > 0, "{options:?}: {stats:?}");
+    }
+    let plain = solve_hand_made(map, &agents, &Options::plain());
+    assert_eq!(plain.corridor_splits, 0);
 }

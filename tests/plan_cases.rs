@@ -30,6 +30,12 @@ fn every_option() -> Vec<(&'static str, Options)> {
     let mut o = Options::plain();
     o.target_reasoning = true;
     list.push(("target", o));
+    let mut o = Options::plain();
+    o.rectangle_reasoning = true;
+    list.push(("rectangle", o));
+    let mut o = Options::plain();
+    o.corridor_reasoning = true;
+    list.push(("corridor", o));
     list
 }
 

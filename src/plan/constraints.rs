@@ -45,6 +45,16 @@ pub enum Constraint {
         /// The first forbidden time.
         t: u32,
     },
+    /// The agent is not in `cell` at any time in `from ..= to` (corridor reasoning). On its own
+    /// goal this forces a final arrival after `to`.
+    Range {
+        /// The cell.
+        cell: CellId,
+        /// The first forbidden time.
+        from: u32,
+        /// The last forbidden time.
+        to: u32,
+    },
 }
 
 /// The constraints of one agent, indexed for the low level.
@@ -53,6 +63,8 @@ pub(crate) struct ConstraintTable {
     vertex: FxSet<(CellId, u32)>,
     edge: FxSet<(CellId, CellId, u32)>,
     barrier: FxMap<CellId, u32>,
+    /// Forbidden time ranges per cell (few per cell: a linear scan is fastest).
+    ranges: FxMap<CellId, Vec<(u32, u32)>>,
     finish_by: Option<u32>,
     /// Latest time of a vertex constraint on the agent's goal or of a [`Constraint::FinishAfter`]:
     /// the final arrival comes after it.
@@ -105,12 +117,28 @@ impl ConstraintTable {
                 *entry = (*entry).min(t);
                 self.latest = self.latest.max(t);
             }
+            Constraint::Range { cell, from, to } => {
+                self.ranges.entry(cell).or_default().push((from, to));
+                if Some(cell) == self.goal {
+                    self.goal_blocked_until =
+                        Some(self.goal_blocked_until.map_or(to, |g| g.max(to)));
+                }
+                self.latest = self.latest.max(to);
+            }
         }
     }
 
     /// May the agent be in `cell` at time `t`?
     pub(crate) fn vertex_ok(&self, cell: CellId, t: u32) -> bool {
         if self.barrier.get(&cell).is_some_and(|&from| t >= from) {
+            return false;
+        }
+        if !self.ranges.is_empty()
+            && self
+                .ranges
+                .get(&cell)
+                .is_some_and(|r| r.iter().any(|&(from, to)| (from..=to).contains(&t)))
+        {
             return false;
         }
         self.vertex.is_empty() || !self.vertex.contains(&(cell, t))
@@ -176,5 +204,23 @@ mod tests {
         assert_eq!(late.earliest_finish(), 5);
         let walled = ConstraintTable::new(goal, [Constraint::Barrier { cell: goal, t: 9 }]);
         assert!(!walled.can_finish(1));
+        let ranged = ConstraintTable::new(
+            goal,
+            [
+                Constraint::Range {
+                    cell: a,
+                    from: 2,
+                    to: 4,
+                },
+                Constraint::Range {
+                    cell: goal,
+                    from: 0,
+                    to: 6,
+                },
+            ],
+        );
+        assert!(ranged.vertex_ok(a, 1) && !ranged.vertex_ok(a, 2) && !ranged.vertex_ok(a, 4));
+        assert!(ranged.vertex_ok(a, 5) && !ranged.vertex_ok(goal, 6) && ranged.can_finish(7));
+        assert!(!ranged.can_finish(6) && ranged.latest() == 6);
     }
 }

@@ -6,7 +6,8 @@
 //! here, and serves as the admissible heuristic of every search.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::{BinaryHeap, HashMap, VecDeque};
+use std::sync::OnceLock;
 
 use super::{Cell, CellId, Grid, PlanError};
 
@@ -44,6 +45,9 @@ pub struct Instance {
     goals: Vec<CellId>,
     /// `dist[i][c]`: the cheapest cost (unweighted by priority) from cell `c` to agent `i`'s goal.
     dist: Vec<Vec<u32>>,
+    /// `times[i][c]`: the fewest steps from agent `i`'s start to cell `c`, built when first asked
+    /// (symmetry reasoning needs the earliest time an agent can be somewhere).
+    times: Vec<OnceLock<Vec<u32>>>,
 }
 
 /// Marks cells from which the goal cannot be reached.
@@ -122,6 +126,7 @@ impl Instance {
             dist.push(table);
         }
         Ok(Instance {
+            times: (0..agents.len()).map(|_| OnceLock::new()).collect(),
             grid,
             agents,
             starts,
@@ -164,10 +169,35 @@ impl Instance {
         (d != UNREACHABLE).then(|| u64::from(d) * self.priority(agent))
     }
 
+    /// The earliest time step the agent can be in `cell` (fewest steps from its start, ignoring
+    /// costs and other agents); [`UNREACHABLE`] when it cannot get there.
+    pub(crate) fn earliest(&self, agent: usize, cell: CellId) -> u32 {
+        self.times[agent].get_or_init(|| bfs_steps(&self.grid, self.starts[agent], |_| true))
+            [cell.idx()]
+    }
+
     /// The agent's cost with no other agent around: a lower bound on its cost in any plan.
     pub fn single_agent_cost(&self, agent: usize) -> u64 {
         u64::from(self.dist[agent][self.starts[agent].idx()]) * self.priority(agent)
     }
+}
+
+/// The fewest steps from `from` to every cell, through free cells `passable` accepts
+/// ([`UNREACHABLE`] elsewhere).
+pub(crate) fn bfs_steps(grid: &Grid, from: CellId, passable: impl Fn(CellId) -> bool) -> Vec<u32> {
+    let mut steps = vec![UNREACHABLE; grid.n_cells()];
+    steps[from.idx()] = 0;
+    let mut queue = VecDeque::from([from]);
+    while let Some(cell) = queue.pop_front() {
+        let next = steps[cell.idx()] + 1;
+        for &to in grid.neighbours(cell) {
+            if steps[to.idx()] == UNREACHABLE && passable(to) {
+                steps[to.idx()] = next;
+                queue.push_back(to);
+            }
+        }
+    }
+    steps
 }
 
 /// The cheapest cost from every cell to `goal`, where each step costs the cell it enters.

@@ -62,6 +62,10 @@ pub struct Options {
     pub target_reasoning: bool,
     /// Break low-level ties by fewer conflicts with the other agents' paths.
     pub conflict_avoidance: bool,
+    /// Split rectangle conflicts with barrier constraints (Li et al. 2019, RM-CBS).
+    pub rectangle_reasoning: bool,
+    /// Split corridor conflicts with range constraints on the corridor's ends (Li et al. 2020).
+    pub corridor_reasoning: bool,
 }
 
 impl Default for Options {
@@ -74,6 +78,8 @@ impl Default for Options {
             bypass: true,
             target_reasoning: true,
             conflict_avoidance: true,
+            rectangle_reasoning: true,
+            corridor_reasoning: true,
         }
     }
 }
@@ -89,6 +95,8 @@ impl Options {
             bypass: false,
             target_reasoning: false,
             conflict_avoidance: false,
+            rectangle_reasoning: false,
+            corridor_reasoning: false,
         }
     }
 

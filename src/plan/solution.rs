@@ -97,6 +97,10 @@ pub struct Stats {
     pub split_by_cardinality: [u64; 3],
     /// Children adopted by bypass instead of splitting.
     pub bypasses: u64,
+    /// Conflicts split as rectangles (barrier constraints).
+    pub rectangle_splits: u64,
+    /// Conflicts split as corridors (range constraints on the corridor's ends).
+    pub corridor_splits: u64,
     /// MDDs built (cached per agent and constraint set).
     pub mdds_built: u64,
     /// 2-agent sub-searches run for WDG edge weights.

@@ -4,6 +4,7 @@
 //! Every plan is checked with `plan::validate` after it is timed. `--weighted` runs generated
 //! site-like grids instead: 20 × 13 and 100 × 100, three cost layers with the paper's weights
 //! (1/5/9, 1/5, 1/15) in rectangular patches, priorities 1–3, K = 20, 50, 100, from a fixed seed.
+//! `--paper` times the paper's 50 machines (best and median of `--runs` runs).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -38,6 +39,21 @@ pub struct MapfArgs {
     /// Turn target reasoning off.
     #[arg(long)]
     pub no_target: bool,
+    /// Turn rectangle reasoning off.
+    #[arg(long)]
+    pub no_rectangle: bool,
+    /// Turn corridor reasoning off.
+    #[arg(long)]
+    pub no_corridor: bool,
+    /// The paper's 50-machine instance instead (optimal, best of `--runs` runs).
+    #[arg(long)]
+    pub paper: bool,
+    /// The paper's instance file (origin bottom-left, as the paper draws it).
+    #[arg(long, default_value = "../shared/paper/map2-50-agents.json")]
+    pub paper_file: PathBuf,
+    /// Runs of the paper's instance; the best and the median time are printed.
+    #[arg(long, default_value_t = 20)]
+    pub runs: usize,
     /// Only maps whose name contains this.
     #[arg(long)]
     pub only: Option<String>,
@@ -80,6 +96,11 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.prioritize_conflicts &= !args.no_prioritize;
     base.bypass &= !args.no_bypass;
     base.target_reasoning &= !args.no_target;
+    base.rectangle_reasoning &= !args.no_rectangle;
+    base.corridor_reasoning &= !args.no_corridor;
+    if args.paper {
+        return paper(args, &base);
+    }
     // The deadline is an instant: each instance gets its own, made just before it starts.
     let options = || -> Result<Options, Failure> {
         let timed = crate::cli::mapf::options(args.suboptimality, args.time_limit)?;
@@ -90,8 +111,8 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
         })
     };
     println!(
-        "{:<24} {:<9} {:>4} {:>6} {:>9} {:>8} {:>8} {:>9}",
-        "map", "scen", "k", "solved", "runtime_s", "soc", "lb", "ct_nodes"
+        "{:<24} {:<9} {:>4} {:>6} {:>9} {:>8} {:>8} {:>9} {:>6} {:>6}",
+        "map", "scen", "k", "solved", "runtime_s", "soc", "lb", "ct_nodes", "rect", "corr"
     );
     let mut tally = Tally::default();
     if args.weighted {
@@ -171,8 +192,13 @@ fn bench_one(
             tally.solved += 1;
             tally.solved_runtime += seconds;
             println!(
-                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {:>8} {:>8} {:>9}",
-                "yes", plan.soc, plan.lower_bound, plan.stats.nodes_expanded
+                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {:>8} {:>8} {:>9} {:>6} {:>6}",
+                "yes",
+                plan.soc,
+                plan.lower_bound,
+                plan.stats.nodes_expanded,
+                plan.stats.rectangle_splits,
+                plan.stats.corridor_splits
             );
         }
         Err(PlanError::Halted { lower_bound, .. }) => {
@@ -189,6 +215,87 @@ fn bench_one(
     }
     std::io::Write::flush(&mut std::io::stdout()).map_err(Failure::internal)?;
     Ok(())
+}
+
+/// Solves the paper's 50 machines `args.runs` times and prints the best and median time, the
+/// sum of costs and whether it is optimal (the paper: 192 steps, 6.8 s on its weighted map).
+fn paper(args: &MapfArgs, options: &Options) -> Result<(), Failure> {
+    let instance = paper_instance(&args.paper_file).map_err(Failure::bad_input)?;
+    let mut times = Vec::with_capacity(args.runs.max(1));
+    let mut last = None;
+    for _ in 0..args.runs.max(1) {
+        let timed = Options {
+            halt: plan::Halt::after(std::time::Duration::from_secs_f64(args.time_limit)),
+            ..options.clone()
+        };
+        let started = Instant::now();
+        let plan = plan::solve(&instance, &timed).map_err(|e| {
+            Failure::internal(anyhow::anyhow!("{}: {e}", args.paper_file.display()))
+        })?;
+        times.push(started.elapsed().as_secs_f64());
+        last = Some(plan);
+    }
+    let plan = last.expect("at least one run");
+    let cost = plan::validate(&instance, &plan.paths)
+        .map_err(|e| Failure::internal(anyhow::anyhow!("invalid plan: {e}")))?;
+    times.sort_by(f64::total_cmp);
+    println!(
+        "paper map 2, {} machines: best {:.2} ms, median {:.2} ms of {} runs; soc {} (validated {}), \
+         lower bound {}, optimal {}, makespan {}, ct nodes {}",
+        instance.n_agents(),
+        times[0] * 1e3,
+        times[times.len() / 2] * 1e3,
+        times.len(),
+        plan.soc,
+        cost.soc,
+        plan.lower_bound,
+        plan.is_optimal,
+        plan.makespan,
+        plan.stats.nodes_expanded
+    );
+    Ok(())
+}
+
+/// The paper's instance file as a planning problem: an open grid with unit costs (the paper's
+/// weights are only drawn, not given), its origin moved from the bottom-left to our top-left.
+fn paper_instance(file: &std::path::Path) -> anyhow::Result<plan::Instance> {
+    use anyhow::Context;
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let json: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", file.display()))?;
+    let number = |v: &serde_json::Value, what: &str| -> anyhow::Result<u32> {
+        v.as_u64()
+            .and_then(|n| u32::try_from(n).ok())
+            .with_context(|| format!("{}: {what} is not a small whole number", file.display()))
+    };
+    let width = number(&json["grid"]["width"], "grid.width")?;
+    let height = number(&json["grid"]["height"], "grid.height")?;
+    let cell = |v: &serde_json::Value, what: &str| -> anyhow::Result<plan::Cell> {
+        let (x, y) = (number(&v[0], what)?, number(&v[1], what)?);
+        anyhow::ensure!(
+            x < width && y < height,
+            "{}: {what} ({x}, {y}) is outside the grid",
+            file.display()
+        );
+        Ok(plan::Cell::new(x, height - 1 - y))
+    };
+    let agents = json["agents"]
+        .as_array()
+        .with_context(|| format!("{}: no agents array", file.display()))?
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            let name = a["name"]
+                .as_str()
+                .map_or_else(|| format!("agent{i}"), str::to_owned);
+            let start = cell(&a["start"], &format!("agent {name}'s start"))?;
+            let goal = cell(&a["goal"], &format!("agent {name}'s goal"))?;
+            Ok(plan::Agent::new(name, start, goal))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let grid = plan::Grid::new(width, height, vec![Some(1); (width * height) as usize])?;
+    Ok(plan::Instance::new(grid, agents)?)
 }
 
 /// A small deterministic generator (64-bit LCG, Knuth's constants).

@@ -12,17 +12,27 @@
 
 use crate::plan::constraints::ConstraintTable;
 use crate::plan::hash::FxMap;
-use crate::plan::{CellId, Instance};
+use crate::plan::{CellId, Grid, Instance};
 
 /// States an MDD may hold before it gives up (keeps memory and time bounded when a late goal
 /// constraint lets an agent wait anywhere).
 const STATE_LIMIT: usize = 200_000;
 
+/// One state of an MDD: a cell at a time step, its cheapest cost, and whether an optimal path
+/// may make its final arrival here.
+#[derive(Clone, Copy, Debug)]
+struct State {
+    cell: CellId,
+    g: u64,
+    ends: bool,
+}
+
 /// The cells at each time step that some optimal path of one agent uses.
 #[derive(Debug)]
 pub(crate) struct Mdd {
-    /// `levels[t]`: the cells at time `t`, before or at the path's final arrival, sorted.
-    levels: Vec<Vec<CellId>>,
+    /// `levels[t]`: the states at time `t`, before or at the path's final arrival, by cell.
+    levels: Vec<Vec<State>>,
+    priority: u64,
     /// The earliest final arrival among optimal paths (after it the goal is occupied by some).
     first_arrival: u32,
     goal: CellId,
@@ -85,7 +95,7 @@ impl Mdd {
         }
         // Backward: a state is kept if it ends an optimal path or steps into a kept state at
         // exactly the kept state's cheapest cost.
-        let mut levels: Vec<Vec<CellId>> = vec![Vec::new(); horizon + 1];
+        let mut levels: Vec<Vec<State>> = vec![Vec::new(); horizon + 1];
         let mut first_arrival = u32::MAX;
         for t in (0..=horizon).rev() {
             let mut kept = Vec::new();
@@ -98,7 +108,7 @@ impl Mdd {
                         .chain(std::iter::once(&cell))
                         .any(|&to| {
                             table.edge_ok(cell, to, t as u32 + 1)
-                                && levels[t + 1].binary_search(&to).is_ok()
+                                && levels[t + 1].binary_search_by_key(&to, |s| s.cell).is_ok()
                                 && forward[t + 1].get(&to)
                                     == Some(&(g + priority * grid.free_cost(to)))
                         });
@@ -106,10 +116,10 @@ impl Mdd {
                     first_arrival = t as u32;
                 }
                 if ends || continues {
-                    kept.push(cell);
+                    kept.push(State { cell, g, ends });
                 }
             }
-            kept.sort_unstable();
+            kept.sort_unstable_by_key(|s| s.cell);
             levels[t] = kept;
         }
         while levels.last().is_some_and(Vec::is_empty) {
@@ -117,6 +127,7 @@ impl Mdd {
         }
         Mdd {
             levels,
+            priority,
             first_arrival,
             goal,
             complete: true,
@@ -128,6 +139,7 @@ impl Mdd {
     fn unknown(goal: CellId) -> Mdd {
         Mdd {
             levels: Vec::new(),
+            priority: 0,
             first_arrival: 0,
             goal,
             complete: false,
@@ -143,9 +155,63 @@ impl Mdd {
             return Some(self.goal);
         };
         match level.as_slice() {
-            [cell] if t <= self.first_arrival || *cell == self.goal => Some(*cell),
+            [state] if t <= self.first_arrival || state.cell == self.goal => Some(state.cell),
             _ => None,
         }
+    }
+
+    /// True when some optimal path stays out of every `(cell, from ..= to)` of `forbidden`
+    /// (staying at the goal after its final arrival included), i.e. a child adding those vertex
+    /// or range constraints keeps the agent's cost. Edge constraints are not re-checked, which
+    /// can only make this answer `true` more often: safe, as it then claims no cardinality. An
+    /// MDD too large to build answers `true` too.
+    pub(crate) fn avoids(&self, grid: &Grid, forbidden: &[(CellId, u32, u32)]) -> bool {
+        if !self.complete || self.levels.is_empty() {
+            return true;
+        }
+        let banned = |cell: CellId, t: u32| {
+            forbidden
+                .iter()
+                .any(|&(c, from, to)| c == cell && (from..=to).contains(&t))
+        };
+        // Sitting at the goal from the final arrival `t` on must stay clear too.
+        let may_end = |t: u32| forbidden.iter().all(|&(c, _, to)| c != self.goal || to < t);
+        // Cell → cheapest cost of the states reached at the current level.
+        let mut reached: FxMap<CellId, (u64, bool)> = self.levels[0]
+            .iter()
+            .filter(|s| !banned(s.cell, 0))
+            .map(|s| (s.cell, (s.g, s.ends)))
+            .collect();
+        for t in 0..self.levels.len() {
+            if reached.values().any(|&(_, ends)| ends) && may_end(t as u32) {
+                return true;
+            }
+            let Some(next) = self.levels.get(t + 1) else {
+                break;
+            };
+            let nt = t as u32 + 1;
+            let step = |cell: CellId| self.priority * grid.free_cost(cell);
+            reached = next
+                .iter()
+                .filter(|n| {
+                    !banned(n.cell, nt)
+                        && grid
+                            .neighbours(n.cell)
+                            .iter()
+                            .chain(std::iter::once(&n.cell))
+                            .any(|from| {
+                                reached
+                                    .get(from)
+                                    .is_some_and(|&(g, _)| g + step(n.cell) == n.g)
+                            })
+                })
+                .map(|n| (n.cell, (n.g, n.ends)))
+                .collect();
+            if reached.is_empty() {
+                return false;
+            }
+        }
+        false
     }
 
     /// True when every optimal path makes its final arrival at or before `t`.

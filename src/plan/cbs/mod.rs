@@ -19,6 +19,7 @@
 mod conflict;
 mod heuristic;
 mod mdd;
+mod symmetry;
 
 use std::collections::BTreeSet;
 use std::rc::Rc;
@@ -26,6 +27,7 @@ use std::time::Instant;
 
 use conflict::{Class, Conflict, Kind};
 use mdd::Mdd;
+use symmetry::{CorridorTimes, Split, Symmetry};
 
 use super::constraints::{Constraint, ConstraintTable};
 use super::hash::FxMap;
@@ -87,7 +89,17 @@ pub(crate) struct Cbs<'a> {
     focal_lb: u64,
     mdds: FxMap<(usize, NodeId), Rc<Mdd>>,
     pair_weights: FxMap<(usize, NodeId, usize, NodeId), Option<u64>>,
+    corridor_times: CorridorTimes,
     pub(crate) stats: Stats,
+}
+
+/// A node's conflicts classified: the cardinality of each and, where symmetry reasoning found one
+/// at least as cardinal, the symmetric split to use instead of the conflict's own.
+struct Classified {
+    classes: Vec<Class>,
+    splits: Vec<Option<Split>>,
+    /// False when nothing was classified (no MDDs were wanted): symmetric splits not looked for.
+    done: bool,
 }
 
 impl<'a> Cbs<'a> {
@@ -114,6 +126,7 @@ impl<'a> Cbs<'a> {
             focal_lb: 0,
             mdds: FxMap::default(),
             pair_weights: FxMap::default(),
+            corridor_times: CorridorTimes::default(),
             stats,
         }
     }
@@ -177,13 +190,14 @@ impl<'a> Cbs<'a> {
                 return Ok(Outcome { paths, lower_bound });
             }
             let mut state = self.state(id);
-            let classes = self.classify(id, &state);
+            let classified = self.classify(id, &state);
+            let classes = &classified.classes;
             if self.optimal()
                 && self.options.heuristic != HighLevelHeuristic::Zero
                 && !self.nodes[id as usize].h_done
             {
                 let started = Instant::now();
-                let h = self.heuristic(id, &state, &classes);
+                let h = self.heuristic(id, &state, classes);
                 self.stats.heuristic_s += started.elapsed().as_secs_f64();
                 let node = &mut self.nodes[id as usize];
                 node.h_done = true;
@@ -195,7 +209,7 @@ impl<'a> Cbs<'a> {
                     continue;
                 }
             }
-            self.expand(id, &mut state, &classes);
+            self.expand(id, &mut state, classified);
         }
     }
 
@@ -405,24 +419,85 @@ impl<'a> Cbs<'a> {
         mdd
     }
 
-    /// The cardinality of each of the node's conflicts (all non-cardinal when not prioritising).
-    fn classify(&mut self, id: NodeId, state: &State) -> Vec<Class> {
+    /// The cardinality of each of the node's conflicts (all non-cardinal when not prioritising),
+    /// and the symmetric splits that replace them.
+    fn classify(&mut self, id: NodeId, state: &State) -> Classified {
         let n = self.nodes[id as usize].conflicts.len();
         let wanted = self.optimal()
             && (self.options.prioritize_conflicts
                 || self.options.heuristic != HighLevelHeuristic::Zero);
         if !wanted {
-            return vec![Class::Non; n];
+            return Classified {
+                classes: vec![Class::Non; n],
+                splits: (0..n).map(|_| None).collect(),
+                done: false,
+            };
         }
         let started = Instant::now();
         let mut classes = Vec::with_capacity(n);
+        let mut splits = Vec::with_capacity(n);
         for i in 0..n {
             let c = self.nodes[id as usize].conflicts[i];
             let (mdd_a, mdd_b) = (self.mdd(c.a, state), self.mdd(c.b, state));
-            classes.push(c.classify(&mdd_a, &mdd_b, self.goal(c.a)));
+            let class = c.classify(&mdd_a, &mdd_b, self.goal(c.a));
+            let symmetric = if !self.symmetry_on() {
+                None
+            } else {
+                self.symmetric_split(&c, state).and_then(|split| {
+                    let grid = self.instance.grid();
+                    let raises = |i: usize| {
+                        let (agent, states) = split.forbidden(i);
+                        let mdd = if agent == c.a { &mdd_a } else { &mdd_b };
+                        !mdd.avoids(grid, &states)
+                    };
+                    let sym_class = match (raises(0), raises(1)) {
+                        (true, true) => Class::Cardinal,
+                        (false, false) => Class::Non,
+                        _ => Class::Semi,
+                    };
+                    (sym_class <= class).then_some((sym_class, split))
+                })
+            };
+            match symmetric {
+                Some((sym_class, split)) => {
+                    classes.push(sym_class);
+                    splits.push(Some(split));
+                }
+                None => {
+                    classes.push(class);
+                    splits.push(None);
+                }
+            }
         }
         self.stats.classify_s += started.elapsed().as_secs_f64();
-        classes
+        Classified {
+            classes,
+            splits,
+            done: true,
+        }
+    }
+
+    fn symmetry_on(&self) -> bool {
+        self.options.rectangle_reasoning || self.options.corridor_reasoning
+    }
+
+    /// A rectangle or corridor split of `c` under the node's paths, when the options allow one.
+    fn symmetric_split(&mut self, c: &Conflict, state: &State) -> Option<Split> {
+        let paths = [&*state.paths[c.a], &*state.paths[c.b]];
+        let agents = [self.agents[c.a], self.agents[c.b]];
+        let rectangle = self
+            .options
+            .rectangle_reasoning
+            .then(|| symmetry::rectangle(c, paths, agents, self.instance))
+            .flatten();
+        rectangle.or_else(|| {
+            self.options
+                .corridor_reasoning
+                .then(|| {
+                    symmetry::corridor(c, paths, agents, self.instance, &mut self.corridor_times)
+                })
+                .flatten()
+        })
     }
 
     /// The node's heuristic; `None` when some pair of agents cannot be solved (a dead node).
@@ -495,7 +570,7 @@ impl<'a> Cbs<'a> {
         weight
     }
 
-    fn choose(&self, id: NodeId, classes: &[Class]) -> (Conflict, Class) {
+    fn choose(&self, id: NodeId, classes: &[Class]) -> (usize, Conflict, Class) {
         let conflicts = &self.nodes[id as usize].conflicts;
         let rank = |c: &Conflict| match c.kind {
             Kind::Target { .. } => 0,
@@ -507,12 +582,19 @@ impl<'a> Cbs<'a> {
                 (classes[i], rank(c), c.time(), c.a.min(c.b), c.a.max(c.b))
             })
             .unwrap_or(0);
-        (conflicts[best], classes[best])
+        (best, conflicts[best], classes[best])
     }
 
-    fn expand(&mut self, id: NodeId, state: &mut State, classes: &[Class]) {
+    fn expand(&mut self, id: NodeId, state: &mut State, classified: Classified) {
         self.stats.nodes_expanded += 1;
-        let (chosen, class) = self.choose(id, classes);
+        let (best, chosen, class) = self.choose(id, &classified.classes);
+        let mut splits = classified.splits;
+        // Unclassified (no MDDs): a symmetric split is still sound, so use one when it exists.
+        let split = match splits.get_mut(best).and_then(Option::take) {
+            Some(split) => Some(split),
+            None if !classified.done => self.symmetric_split(&chosen, state),
+            None => None,
+        };
         self.stats.split_by_cardinality[class as usize] += 1;
         let (agents, instance) = (&self.agents, self.instance);
         record(
@@ -530,7 +612,17 @@ impl<'a> Cbs<'a> {
         let parent_f = self.nodes[id as usize].f();
         let parent_conflicts = self.nodes[id as usize].conflicts.len();
         let mut children = Vec::with_capacity(2);
-        for added in chosen.split(self.goal(chosen.a), self.options.target_reasoning) {
+        let children_constraints = match split {
+            Some(split) => {
+                match split.symmetry {
+                    Symmetry::Rectangle => self.stats.rectangle_splits += 1,
+                    Symmetry::Corridor => self.stats.corridor_splits += 1,
+                }
+                split.children
+            }
+            None => chosen.split(self.goal(chosen.a), self.options.target_reasoning),
+        };
+        for added in children_constraints {
             let Some(child) = self.child(id, state, &cat, added) else {
                 continue;
             };
@@ -578,10 +670,15 @@ impl<'a> Cbs<'a> {
         added: Vec<(usize, Constraint)>,
     ) -> Option<Node> {
         let mut replanned: Vec<(usize, Rc<Path>, u64)> = Vec::new();
+        // Each agent a constraint other than `FinishBy` names is replanned once, under all of
+        // the child's constraints on it.
+        let mut to_plan: Vec<usize> = Vec::new();
         for &(agent, constraint) in &added {
-            if matches!(constraint, Constraint::FinishBy { .. }) {
-                continue;
+            if !matches!(constraint, Constraint::FinishBy { .. }) && !to_plan.contains(&agent) {
+                to_plan.push(agent);
             }
+        }
+        for agent in to_plan {
             let mut constraints = state.constraints[agent].clone();
             constraints.extend(added.iter().filter(|(a, _)| *a == agent).map(|(_, c)| *c));
             let started = Instant::now();
