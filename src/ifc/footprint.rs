@@ -173,12 +173,28 @@ fn shape(
     }
     if !geometry.triangles.is_empty() {
         shape.z_range = z_range(geometry.vertices.iter());
-        shape.footprint = union_of_triangles(&geometry.vertices, &geometry.triangles);
-        shape.source = ShapeSource::Mesh;
-        if shape.footprint.0.is_empty() {
-            // Only vertical faces (a wall face, a plate standing up): its hull is the footprint.
-            shape.footprint = hull(geometry.vertices.iter());
-            shape.source = ShapeSource::VertexProjection;
+        match union_of_triangles(&geometry.vertices, &geometry.triangles) {
+            Some(union) if !union.0.is_empty() => {
+                shape.footprint = union;
+                shape.source = ShapeSource::Mesh;
+            }
+            Some(_) => {
+                // Only vertical faces (a wall face, a plate standing up): its hull is the footprint.
+                shape.footprint = hull(geometry.vertices.iter());
+                shape.source = ShapeSource::VertexProjection;
+            }
+            None => {
+                shape.footprint = hull(geometry.vertices.iter());
+                shape.source = ShapeSource::VertexProjection;
+                b.warn(
+                    Some(id),
+                    WarningKind::GeometryFallback,
+                    format!(
+                        "mesh of {} triangles too complex to outline; footprint is the hull of its vertices",
+                        geometry.triangles.len()
+                    ),
+                );
+            }
         }
         if is_terrain {
             shape.triangles = geometry
@@ -257,8 +273,9 @@ fn z_range<'a>(points: impl Iterator<Item = &'a [f64; 3]>) -> Option<(f64, f64)>
     })
 }
 
-/// The XY union of the triangles that have area in plan; vertical ones add nothing.
-fn union_of_triangles(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> MultiPolygon<f64> {
+/// The XY union of the triangles that have area in plan (empty when all are vertical), or `None`
+/// when the mesh is too large or too tangled to outline within the bounds below.
+fn union_of_triangles(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> Option<MultiPolygon<f64>> {
     // Below this plan area (m²) a triangle is a vertical face seen edge-on.
     const MIN_AREA: f64 = 1e-8;
     // Plan triangles equal to this resolution (m) are one: the top and bottom caps of an
@@ -292,11 +309,14 @@ fn union_of_triangles(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> MultiPol
         })
         .collect();
     // The union costs superlinear time: one 1.7 MB wall (corpus file 450) took 20 s. Beyond this
-    // many distinct triangles the caller falls back to the hull of the vertices.
-    if polygons.is_empty() || polygons.len() > MAX_UNION_TRIANGLES {
-        return MultiPolygon(Vec::new());
+    // many distinct triangles the caller falls back to the hull of the vertices, with a warning.
+    if polygons.is_empty() {
+        return Some(MultiPolygon(Vec::new()));
     }
-    bounded_union(&polygons).unwrap_or_else(|| MultiPolygon(Vec::new()))
+    if polygons.len() > MAX_UNION_TRIANGLES {
+        return None;
+    }
+    bounded_union(&polygons)
 }
 
 /// The union of `polygons`, merged pairwise from small groups up, or `None` (the caller then
@@ -440,9 +460,27 @@ mod tests {
         ];
         // The bottom faces wind clockwise seen from above, as in a closed solid.
         let t = [[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5]];
-        let footprint = union_of_triangles(&v, &t);
+        let footprint = union_of_triangles(&v, &t).expect("a small mesh is outlined");
         assert_eq!(footprint.0.len(), 1);
         assert!((footprint.unsigned_area() - 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn too_many_triangles_are_not_outlined() {
+        // One more disjoint plan triangle than the union accepts: the caller falls back to the
+        // vertices' hull and warns.
+        let n = MAX_UNION_TRIANGLES + 1;
+        let v: Vec<[f64; 3]> = (0..n)
+            .flat_map(|k| {
+                let x = 2.0 * k as f64;
+                [[x, 0.0, 0.0], [x + 1.0, 0.0, 0.0], [x, 1.0, 0.0]]
+            })
+            .collect();
+        let t: Vec<[u32; 3]> = (0..n as u32)
+            .map(|k| [3 * k, 3 * k + 1, 3 * k + 2])
+            .collect();
+        assert!(union_of_triangles(&v, &t).is_none());
+        assert!(union_of_triangles(&v, &t[..10]).is_some_and(|u| u.0.len() == 10));
     }
 
     #[test]
@@ -468,7 +506,7 @@ mod tests {
             [3, 0, 4],
             [3, 4, 7],
         ];
-        let footprint = union_of_triangles(&v, &t);
+        let footprint = union_of_triangles(&v, &t).expect("a small mesh is outlined");
         assert_eq!(footprint.0.len(), 1);
         assert_eq!(footprint.0[0].interiors().len(), 1);
         assert!((footprint.unsigned_area() - 8.0).abs() < 1e-9);
