@@ -38,6 +38,7 @@ pub use error::{IfcError, Location, Warning, WarningKind};
 pub use footprint::COORDINATE_LIMIT;
 pub use georef::{Georef, MapConversion, SiteReference};
 pub use model::{Model, Schema};
+pub use parallel::worker_threads;
 pub use product::{Classification, EntityId, Product, PropertyValue, Shape, ShapeSource};
 pub use relations::Relations;
 pub use units::LengthUnit;

@@ -4,6 +4,13 @@ use std::ops::Range;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+/// How many threads the IFC layer works on at most: one per available core, up to 16.
+pub fn worker_threads() -> usize {
+    std::thread::available_parallelism()
+        .map_or(1, usize::from)
+        .min(16)
+}
+
 /// Runs `work` over `0..n` in chunks of `chunk` items on up to all available cores and returns
 /// the results in index order. Each thread builds its own state once with `init`.
 ///
@@ -16,10 +23,7 @@ where
 {
     let chunk = chunk.max(1);
     let n_chunks = n.div_ceil(chunk);
-    let n_threads = std::thread::available_parallelism()
-        .map_or(1, usize::from)
-        .min(n_chunks)
-        .min(16);
+    let n_threads = worker_threads().min(n_chunks);
     if n_threads <= 1 {
         let mut state = init();
         return work(&mut state, 0..n);

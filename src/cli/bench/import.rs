@@ -4,8 +4,9 @@
 //! its own peak memory, `VmHWM` of `/proc/self/status`):
 //! - **IFC layer** (issue #2), one row per file: parse + index + footprints from bytes already
 //!   in memory, fastest of `--repeat` runs, in MB/s. With `--python`, IfcOpenShell meshes the
-//!   same file in the same run through `tests/python/ios_bboxes.py` (open + iterate, one
-//!   thread) and the row gains its time and the speed-up. A second pair of columns times both
+//!   same file in the same run through `tests/python/ios_bboxes.py` (open + iterate, with as
+//!   many threads as our importer uses unless `--python-threads` says otherwise) and the row
+//!   gains its time and the speed-up. A second pair of columns times both
 //!   sides as whole processes, as a user would run them (start-up, reading the file, imports).
 //! - **Site grid** (issue #3, `--site`): `sitefleet import` of the largest file given (IFC
 //!   layer + rules + grid + the four output files) and of a synthetic 5 km × 5 km site
@@ -40,6 +41,10 @@ pub struct ImportArgs {
     /// bound of the speed-up.
     #[arg(long, default_value_t = 300.0)]
     pub python_timeout: f64,
+    /// Threads IfcOpenShell's geometry iterator may use (default: as many as our importer uses,
+    /// one per core).
+    #[arg(long, value_name = "N")]
+    pub python_threads: Option<usize>,
     /// Also time the site import of the largest file and of the synthetic 5 km site.
     #[arg(long)]
     pub site: bool,
@@ -76,6 +81,9 @@ pub fn run(args: &ImportArgs) -> Result<(), Failure> {
         return Ok(());
     }
     let files = collect(&args.paths).map_err(Failure::bad_input)?;
+    let python_threads = args
+        .python_threads
+        .unwrap_or_else(crate::ifc::worker_threads);
     let mut table = String::from(
         "| file | MB | products | sitefleet s | MB/s | peak MiB | IfcOpenShell s | speed-up | sitefleet process s | IfcOpenShell process s | process speed-up |\n\
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
@@ -91,9 +99,10 @@ pub fn run(args: &ImportArgs) -> Result<(), Failure> {
             |n| n.to_string_lossy().into_owned(),
         );
         let ios = match &args.python {
-            Some(python) => {
-                Some(ios_seconds(python, file, args.python_timeout).map_err(Failure::internal)?)
-            }
+            Some(python) => Some(
+                ios_seconds(python, file, args.python_timeout, python_threads)
+                    .map_err(Failure::internal)?,
+            ),
             None => None,
         };
         let ios_columns = match ios {
@@ -122,6 +131,12 @@ pub fn run(args: &ImportArgs) -> Result<(), Failure> {
     }
     eprintln!();
     print!("{table}");
+    if args.python.is_some() {
+        println!(
+            "\nsitefleet uses {} thread(s), IfcOpenShell {python_threads}.",
+            crate::ifc::worker_threads()
+        );
+    }
     if args.site {
         print!("\n{}", site_table(&files, args.repeat)?);
     }
@@ -300,13 +315,14 @@ enum Ios {
     TimedOut { after: f64 },
 }
 
-fn ios_seconds(python: &Path, file: &Path, timeout: f64) -> anyhow::Result<Ios> {
+fn ios_seconds(python: &Path, file: &Path, timeout: f64, threads: usize) -> anyhow::Result<Ios> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/ios_bboxes.py");
     let started = Instant::now();
     let output = Command::new(python)
         .arg(&script)
         .arg(file)
         .args(["--timeout", &timeout.to_string()])
+        .args(["--threads", &threads.to_string()])
         .output()
         .with_context(|| format!("cannot run {} {}", python.display(), script.display()))?;
     let process = started.elapsed().as_secs_f64();
