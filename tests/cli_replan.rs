@@ -258,3 +258,144 @@ fn import_plan_replan_on_the_bridge_site() {
         assert!(stderr.contains(expected), "{event}: {stderr}");
     }
 }
+
+#[test]
+fn a_replan_chains_on_its_own_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let fleet_path = sample("bridge_site.fleet.toml");
+    ok(&sitefleet(&[
+        "import",
+        sample("bridge_site.ifc").to_str().unwrap(),
+        "--out",
+        out,
+    ]));
+    ok(&sitefleet(&[
+        "plan",
+        out,
+        "--fleet",
+        fleet_path.to_str().unwrap(),
+        "--deadline",
+        "2",
+    ]));
+    let grid = load_grid_json(&dir.path().join("grid.json")).unwrap();
+    let fleet = Fleet::load(&fleet_path).unwrap();
+    let trips = fleet.resolve(&grid).unwrap();
+    let instance = plan::site_instance(&grid, &fleet, &trips).unwrap();
+    let names: Vec<String> = instance.agents().iter().map(|a| a.name.clone()).collect();
+    let paths_of = |doc: &Value| -> Vec<Vec<Cell>> {
+        doc["machines"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(cells)
+            .collect()
+    };
+    let old = paths_of(&read(&dir.path().join("plan.json")));
+
+    // First event: the machine with the longest way breaks down at t = 1.
+    let broken = (0..old.len()).max_by_key(|&i| old[i].len()).unwrap();
+    let first = format!("breakdown:{}:1", names[broken]);
+    ok(&sitefleet(&["replan", out, "--event", &first]));
+    let replan1 = dir.path().join("replan.json");
+    let after_first = paths_of(&read(&replan1));
+
+    // Second event, on replan.json: a machine still moving at t = 2 is delayed by 2 steps.
+    let t2 = 2;
+    let Some(delayed) = (0..old.len()).find(|&i| i != broken && after_first[i].len() > t2 + 1)
+    else {
+        panic!("no machine is still moving at t = {t2} after the breakdown");
+    };
+    let second = format!("delay:{}:{t2}:2", names[delayed]);
+    let replan1_arg = replan1.to_str().unwrap();
+    let replan2 = dir.path().join("replan2.json");
+    ok(&sitefleet(&[
+        "replan",
+        out,
+        "--plan",
+        replan1_arg,
+        "--out",
+        replan2.to_str().unwrap(),
+        "--event",
+        &second,
+    ]));
+    let doc = read(&replan2);
+    assert_eq!(doc["event"]["kind"], "delay");
+    assert_eq!(
+        doc["event"]["after"]["kind"], "breakdown",
+        "the chain is kept"
+    );
+    let machines = doc["machines"].as_array().unwrap();
+    assert_eq!(machines[broken]["status"], "broken_down");
+    let new = paths_of(&doc);
+    assert_eq!(
+        new[broken], after_first[broken],
+        "the broken machine stays put"
+    );
+    for (a, b) in after_first.iter().zip(&new) {
+        assert_eq!(at(a, t2), at(b, t2), "the past is kept");
+        assert_eq!(a[..t2.min(a.len())], b[..t2.min(b.len())]);
+    }
+    // Every machine ends where the chain says: stopped ones where they stopped, the machine
+    // sent midway at its midway cell, every other one at its goal; and the plan is valid.
+    let midway = doc["outcome"]["midway"]["machine"].as_str();
+    let agents = instance
+        .agents()
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            let stopped = matches!(
+                machines[i]["status"].as_str(),
+                Some("broken_down" | "waiting_for_human")
+            );
+            if stopped || midway == Some(a.name.as_str()) {
+                Agent {
+                    goal: *new[i].last().unwrap(),
+                    ..a.clone()
+                }
+            } else {
+                a.clone()
+            }
+        })
+        .collect();
+    let chained = Instance::new(instance.grid().clone(), agents).unwrap();
+    let cost = plan::validate(&chained, &new).unwrap();
+    for (i, machine) in machines.iter().enumerate() {
+        // A stopped machine's trailing waits are its cost (it never arrives); elsewhere the
+        // costs agree with the validator's.
+        if new[i].last() == Some(&instance.agents()[i].goal) {
+            assert_eq!(
+                machine["cost"].as_u64(),
+                Some(cost.per_agent[i]),
+                "{}",
+                names[i]
+            );
+        }
+    }
+
+    // The input is never overwritten, and a chained event may not go back in time.
+    let same = sitefleet(&[
+        "replan",
+        out,
+        "--plan",
+        replan1_arg,
+        "--out",
+        replan1_arg,
+        "--event",
+        &second,
+    ]);
+    assert_eq!(same.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&same.stderr).contains("never overwritten"));
+    let earlier = sitefleet(&[
+        "replan",
+        out,
+        "--plan",
+        replan2.to_str().unwrap(),
+        "--out",
+        dir.path().join("replan3.json").to_str().unwrap(),
+        "--event",
+        &format!("delay:{}:1:2", names[delayed]),
+    ]);
+    assert_eq!(earlier.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&earlier.stderr).contains("comes before"));
+}

@@ -1,11 +1,16 @@
 //! `sitefleet replan DIR --event EVENT [--fleet F] [--deadline S]`: an emergency on a plan.
 //!
-//! Reads `DIR/grid.json`, `DIR/plan.json` and the fleet (by default the one plan.json names),
-//! applies the event — `delay:M:T:D` (machine M loses D steps at time T), `breakdown:M:T`
+//! Reads `DIR/grid.json`, `DIR/plan.json` (or `--plan FILE`, e.g. an earlier `replan.json`, so
+//! replans chain) and the fleet (by default the one the plan names), applies the event — `delay:M:T:D` (machine M loses D steps at time T), `breakdown:M:T`
 //! (machine M stops for good at T) or `block:X,Y:T` (cell (X, Y) is closed from T on) — replans
-//! from the fleet's state at T with [`crate::plan::replan`], writes `DIR/replan.json` (plan.json's
-//! format plus the event and the outcome) and prints a short summary. A bad event exits 2 naming
-//! the problem; a replan that cannot finish exits 1.
+//! from the fleet's state at T with [`crate::plan::replan`], writes `DIR/replan.json` (or `--out
+//! FILE`; plan.json's format plus the event and the outcome) and prints a short summary. A bad
+//! event exits 2 naming the problem; a replan that cannot finish exits 1.
+//!
+//! Chaining: the event JSON keeps the events before it under `"after"`. On a chained input,
+//! machines whose paths end short of their goals (broken down, waiting for a human, sent
+//! midway) stay where their paths end, the cells earlier events blocked stay blocked, and the
+//! new event may not come before the last one.
 
 use std::path::PathBuf;
 
@@ -15,7 +20,59 @@ use serde_json::json;
 use super::Failure;
 use super::plan::{PlanDoc, Stage, deadline, incomplete, solver_name, write_json};
 use crate::plan::replan::{self, Event, Outcome, Replan, ReplanError};
-use crate::plan::{Cell, Instance};
+use crate::plan::{Agent, Cell, Instance};
+
+/// What the events before this one (a chained input) left behind.
+struct Earlier {
+    /// Cells blocked by earlier events.
+    closed: Vec<Cell>,
+}
+
+impl Earlier {
+    /// Reads the chain of `doc`'s events (`"after"` links); the new event at `at` may not come
+    /// before the latest of them.
+    fn of(doc: &PlanDoc, path: &std::path::Path, at: usize) -> Result<Earlier, Failure> {
+        let bad = |why: String| Failure::bad_input(anyhow!("{}: {why}", path.display()));
+        let mut closed = Vec::new();
+        let mut next = doc.event.as_ref();
+        let mut latest = None;
+        while let Some(event) = next {
+            let when = event["at"]
+                .as_u64()
+                .ok_or_else(|| bad(format!("event {event} has no time \"at\"")))?;
+            latest = latest.max(Some(when));
+            if event["kind"] == "block" {
+                let cell = event["cell"]
+                    .as_array()
+                    .and_then(|c| {
+                        Some(Cell::new(
+                            c.first()?.as_u64()? as u32,
+                            c.get(1)?.as_u64()? as u32,
+                        ))
+                    })
+                    .ok_or_else(|| bad(format!("block event {event} has no cell [x, y]")))?;
+                closed.push(cell);
+            }
+            next = event.get("after");
+        }
+        if let Some(latest) = latest
+            && (at as u64) < latest
+        {
+            return Err(bad(format!(
+                "the new event at t = {at} comes before this plan's last event at t = {latest}"
+            )));
+        }
+        Ok(Earlier { closed })
+    }
+}
+
+/// True when `a` and `b` name the same file (or the same path, if `a` does not exist yet).
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
+}
 
 /// Arguments of `sitefleet replan`.
 #[derive(Debug, clap::Args)]
@@ -32,12 +89,32 @@ pub struct Args {
     /// Seconds the replanning may take.
     #[arg(long, value_name = "SEC", default_value_t = 5.0)]
     pub deadline: f64,
+    /// The plan to repair (default: DIR/plan.json); an earlier replan.json chains the events.
+    #[arg(long, value_name = "FILE")]
+    pub plan: Option<PathBuf>,
+    /// Where to write the repaired plan (default: DIR/replan.json); never the input plan.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
 }
 
 /// Runs `sitefleet replan`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     let deadline = deadline(args.deadline)?;
-    let old = PlanDoc::load(&args.dir.join("plan.json"))?;
+    let input = args
+        .plan
+        .clone()
+        .unwrap_or_else(|| args.dir.join("plan.json"));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.dir.join("replan.json"));
+    if same_file(&input, &out) {
+        return Err(Failure::bad_input(anyhow!(
+            "--out {} is the input plan; the input is never overwritten, choose another --out",
+            out.display()
+        )));
+    }
+    let old = PlanDoc::load(&input)?;
     let fleet_path = args
         .fleet
         .clone()
@@ -45,8 +122,22 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let stage = Stage::load(&args.dir, &fleet_path)?;
     let paths = old_paths(&old, &stage.instance)?;
     let event = parse_event(&args.event, &stage.instance).map_err(Failure::bad_input)?;
-    let replanned =
-        replan::replan(&stage.instance, &paths, &event, deadline).map_err(|error| match error {
+    let earlier = Earlier::of(&old, &input, event.at())?;
+    // Machines stopped short of their goals by earlier events stay where their paths end.
+    let agents = stage
+        .instance
+        .agents()
+        .iter()
+        .zip(&paths)
+        .map(|(a, path)| Agent {
+            goal: path[path.len() - 1],
+            ..a.clone()
+        })
+        .collect();
+    let instance = Instance::new(stage.instance.grid().clone(), agents)
+        .map_err(|e| Failure::bad_input(anyhow!(e).context(format!("{}", input.display()))))?;
+    let replanned = replan::replan_closed(&instance, &paths, &earlier.closed, &event, deadline)
+        .map_err(|error| match error {
             ReplanError::Plan(error) => incomplete(
                 error,
                 &format!(
@@ -74,11 +165,20 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     };
     doc.planning_s = replanned.runtime_s;
     for (i, machine) in doc.machines.iter_mut().enumerate() {
-        machine.status = Some(status(&replanned, &paths, i).into());
+        // A machine an earlier event stopped short of its goal keeps that event's status.
+        let stopped_before = paths[i].last() != Some(&stage.instance.agents()[i].goal)
+            && event.at() + 1 >= paths[i].len();
+        machine.status = match &old.machines[i].status {
+            Some(earlier) if stopped_before => Some(earlier.clone()),
+            _ => Some(status(&replanned, &paths, i).into()),
+        };
     }
-    doc.event = Some(event_json(&event, &names));
+    let mut event_doc = event_json(&event, &names);
+    if let Some(before) = old.event {
+        event_doc["after"] = before;
+    }
+    doc.event = Some(event_doc);
     doc.outcome = Some(outcome_json(&replanned, &names));
-    let out = args.dir.join("replan.json");
     write_json(&out, &doc)?;
 
     println!("{}", summary(&replanned, &names, &args.event));

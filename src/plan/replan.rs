@@ -25,27 +25,25 @@
 //! new paths solve and passes [`crate::plan::validate`]; deterministic (candidates are tried in
 //! breadth-first order from the machine's cell, neighbours in grid order).
 //!
-//! Until the real-time planner (`plan::realtime`) lands, planning within the deadline goes
-//! through the one private function `plan_within` (optimal CBS for a slice of the budget, then
-//! focal CBS with W = 1.5), which [`plan_within_deadline`] also exposes for `sitefleet plan`
-//! (half the deadline optimal, as `sitefleet run` does). A replan gives optimal CBS at most
-//! 50 ms: a fleet standing still waits for the answer.
+//! Planning within the deadline goes through the real-time planner ([`crate::plan::realtime`]):
+//! a delay is a release time of the delayed machine (it may not leave its cell before then),
+//! which every method of that planner honours. A replan gives optimal CBS at most 50 ms and
+//! improves the first plan for a bounded number of LNS iterations: a fleet standing still waits
+//! for the answer.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use super::{
-    Agent, Cell, CellId, Constraint, Grid, Halt, Instance, Options, Plan, PlanError,
-    ValidationError, solve_constrained, validate,
-};
+use super::realtime::{self, RealtimeOptions};
+use super::{Agent, Cell, CellId, Grid, Instance, Plan, PlanError, ValidationError, validate};
 
-/// The bound of the focal fallback when optimal search does not finish in its share of the time.
-const FOCAL_SUBOPTIMALITY: f64 = 1.5;
 /// Midway destinations tried, nearest first, before every machine is told to hold and resume.
 const MIDWAY_CANDIDATES: usize = 6;
-/// How long a replan lets optimal CBS try before it switches to focal search: issue 5 asks for
-/// every replan within 0.5 s, and focal search answers the paper-like sites in milliseconds.
+/// How long a replan lets optimal CBS try: issue 5 asks for every replan within 0.5 s, and the
+/// fallback answers the paper-like sites in milliseconds.
 const REPLAN_OPTIMAL: Duration = Duration::from_millis(50);
+/// LNS iterations a replan spends improving its first plan.
+const REPLAN_IMPROVEMENTS: u64 = 200;
 /// The share of the deadline the first attempt (the delayed machine waits in place) may use.
 const FIRST_ATTEMPT_SHARE: f64 = 0.5;
 
@@ -219,46 +217,60 @@ pub enum ReplanError {
     Plan(#[from] PlanError),
 }
 
-/// Plans `instance` within `deadline` (optimal CBS with half of it, then focal CBS with
-/// W = 1.5): the stopgap until the real-time planner lands.
+/// Plans `instance` within `deadline` with the real-time planner at its default settings.
 ///
 /// # Errors
-/// [`PlanError::Halted`] when neither search finishes in time, [`PlanError::Infeasible`].
+/// [`PlanError::Halted`] when no complete plan was found in time, [`PlanError::Infeasible`].
 pub fn plan_within_deadline(instance: &Instance, deadline: Duration) -> Result<Plan, PlanError> {
-    let no_constraints = vec![Vec::new(); instance.n_agents()];
-    plan_within(instance, &no_constraints, deadline / 2, deadline)
+    complete(realtime::solve(
+        instance,
+        &RealtimeOptions::default().with_deadline(deadline),
+    )?)
 }
 
-/// The one place that plans within a time budget (see the module docs): optimal CBS for at most
-/// `optimal` of `budget`, then focal CBS with what is left.
-fn plan_within(
-    instance: &Instance,
-    base: &[Vec<Constraint>],
-    optimal: Duration,
-    budget: Duration,
-) -> Result<Plan, PlanError> {
-    let started = Instant::now();
-    let exact = Options::default().with_halt(Halt::after(optimal.min(budget)));
-    match solve_constrained(instance, &exact, base.to_vec()) {
-        Err(PlanError::Halted { .. }) => {
-            let rest = budget.saturating_sub(started.elapsed());
-            let focal = Options::default()
-                .with_suboptimality(FOCAL_SUBOPTIMALITY)
-                .with_halt(Halt::after(rest));
-            solve_constrained(instance, &focal, base.to_vec())
-        }
-        other => other,
-    }
-}
-
-/// [`plan_within`] for a replan, where an answer soon beats a proof of optimality: optimal CBS
-/// gets at most [`REPLAN_OPTIMAL`], a quarter of the budget when that is shorter.
+/// A replan of `instance` within `budget`, agent `i` kept at its start for `release[i]` steps:
+/// optimal CBS for at most [`REPLAN_OPTIMAL`], then the real-time fallback and
+/// [`REPLAN_IMPROVEMENTS`] LNS iterations.
 fn replan_within(
     instance: &Instance,
-    base: &[Vec<Constraint>],
+    release: &[u32],
     budget: Duration,
 ) -> Result<Plan, PlanError> {
-    plan_within(instance, base, REPLAN_OPTIMAL.min(budget / 4), budget)
+    let seconds = budget.as_secs_f64();
+    // The real-time planner answers small problems even past its deadline; a replan with no
+    // time left must not, so the next fallback (midway, then hold and resume) takes over.
+    if budget.is_zero() {
+        return Err(PlanError::Halted {
+            lower_bound: (0..instance.n_agents())
+                .map(|a| instance.single_agent_cost(a))
+                .sum(),
+            runtime_s: 0.0,
+        });
+    }
+    let options = RealtimeOptions {
+        deadline: Some(budget),
+        margin: budget.mul_f64(0.05).min(Duration::from_millis(20)),
+        cbs_share: if seconds > 0.0 {
+            (REPLAN_OPTIMAL.as_secs_f64() / seconds).min(0.25)
+        } else {
+            0.0
+        },
+        max_iterations: Some(REPLAN_IMPROVEMENTS),
+        ..RealtimeOptions::default()
+    };
+    complete(realtime::solve_released(instance, release, &options)?)
+}
+
+/// The plan of a complete answer; a partial one is a halt.
+fn complete(answer: realtime::RealtimePlan) -> Result<Plan, PlanError> {
+    if answer.complete {
+        Ok(answer.plan)
+    } else {
+        Err(PlanError::Halted {
+            lower_bound: answer.plan.lower_bound,
+            runtime_s: answer.runtime_s,
+        })
+    }
 }
 
 /// Where agent `i` is at time `t` (at its goal for good after its path ends).
@@ -294,6 +306,21 @@ pub fn replan(
     event: &Event,
     deadline: Duration,
 ) -> Result<Replan, ReplanError> {
+    replan_closed(instance, paths, &[], event, deadline)
+}
+
+/// [`replan`] on a plan that was itself a replan: the `closed` cells were blocked by earlier
+/// events (the plan avoids them from then on, and they stay shut for the new suffix).
+///
+/// # Errors
+/// As [`replan`].
+pub fn replan_closed(
+    instance: &Instance,
+    paths: &[Vec<Cell>],
+    closed: &[Cell],
+    event: &Event,
+    deadline: Duration,
+) -> Result<Replan, ReplanError> {
     let started = Instant::now();
     let n = instance.n_agents();
     let old = validate(instance, paths).map_err(ReplanError::InvalidPlan)?;
@@ -308,6 +335,7 @@ pub fn replan(
         .filter(|&i| state.finished[i])
         .map(|i| state.cells[i])
         .collect();
+    blocked.extend_from_slice(closed);
     let mut out: Vec<bool> = state.finished.clone();
     match *event {
         Event::Delay { agent, steps, .. } => {
@@ -379,7 +407,7 @@ pub fn replan(
             }
             _ => {
                 let budget = deadline.saturating_sub(started.elapsed());
-                let plan = replan_within(&problem, &vec![Vec::new(); active.len()], budget)?;
+                let plan = replan_within(&problem, &[], budget)?;
                 (problem, plan)
             }
         };
@@ -553,23 +581,6 @@ struct SuffixDelay {
     deadline: Duration,
 }
 
-/// The delayed agent may not leave its start for `steps` steps: no move out of it arriving at
-/// times `1 ..= steps`.
-fn delay_constraints(problem: &Instance, local: usize, steps: usize) -> Vec<Vec<Constraint>> {
-    let mut base = vec![Vec::new(); problem.n_agents()];
-    let from = problem.start(local);
-    for t in 1..=steps {
-        for &to in problem.grid().neighbours(from) {
-            base[local].push(Constraint::Edge {
-                from,
-                to,
-                t: t as u32,
-            });
-        }
-    }
-    base
-}
-
 /// Plans a delay: in place; else with a midway destination; else everyone holds and resumes.
 fn plan_delay(
     instance: &Instance,
@@ -587,8 +598,9 @@ fn plan_delay(
         first,
         deadline,
     } = delay;
-    let base = delay_constraints(&problem, local, steps);
-    match replan_within(&problem, &base, first.saturating_sub(started.elapsed())) {
+    let mut release = vec![0; problem.n_agents()];
+    release[local] = u32::try_from(steps).unwrap_or(u32::MAX);
+    match replan_within(&problem, &release, first.saturating_sub(started.elapsed())) {
         Ok(plan) => return Ok((problem, plan, Outcome::Replanned)),
         Err(PlanError::Halted { .. } | PlanError::Infeasible) => {}
         Err(other) => return Err(other.into()),
@@ -608,7 +620,7 @@ fn plan_delay(
         let Ok(detour) = suffix_instance(instance, problem.grid(), active, state, &goals) else {
             continue;
         };
-        if let Ok(plan) = replan_within(&detour, &base, budget) {
+        if let Ok(plan) = replan_within(&detour, &release, budget) {
             return Ok((detour, plan, Outcome::Midway { agent, cell }));
         }
     }
@@ -732,7 +744,7 @@ fn hold_and_resume(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan;
+    use crate::plan::{self, Halt, Options};
     use proptest::prelude::*;
 
     /// An agent's `((start x, y), (goal x, y))`.

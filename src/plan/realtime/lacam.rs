@@ -44,13 +44,23 @@ struct Constraints {
 struct HighNode {
     config: Box<[CellId]>,
     parent: u32,
+    /// Steps from the starts: the time of this configuration.
+    depth: u32,
     priorities: Box<[f32]>,
     order: Box<[u32]>,
     pending: VecDeque<Constraints>,
 }
 
 /// Runs LaCAM from the starts until the goals, `max_nodes` high-level nodes, or the clock.
-pub(super) fn search(instance: &Instance, clock: &Clock, max_nodes: u64, rng: &mut Rng) -> Outcome {
+/// Agent `i` stays at its start until time `release[i]` (empty: no waits); with waits the
+/// search may miss plans (configurations are not told apart by time) but never breaks them.
+pub(super) fn search(
+    instance: &Instance,
+    release: &[u32],
+    clock: &Clock,
+    max_nodes: u64,
+    rng: &mut Rng,
+) -> Outcome {
     let n = instance.n_agents();
     let grid = instance.grid();
     let goals: Box<[CellId]> = (0..n).map(|i| instance.goal(i)).collect();
@@ -66,7 +76,7 @@ pub(super) fn search(instance: &Instance, clock: &Clock, max_nodes: u64, rng: &m
     let mut pibt = Pibt::new(grid.n_cells(), n);
     let mut nodes: Vec<HighNode> = Vec::new();
     let mut explored: FxHashMap<Box<[CellId]>, u32> = FxHashMap::default();
-    let root = new_node(starts.clone(), NONE, priorities, &goals);
+    let root = new_node(starts.clone(), NONE, 0, priorities, &goals);
     explored.insert(starts, 0);
     nodes.push(root);
     let mut open: Vec<u32> = vec![0];
@@ -101,7 +111,9 @@ pub(super) fn search(instance: &Instance, clock: &Clock, max_nodes: u64, rng: &m
             }
         }
         let node = &nodes[top as usize];
-        let Some(next) = pibt.successor(instance, &node.config, &node.order, &low, rng) else {
+        let pinned = |a: usize| release.get(a).is_some_and(|&r| r > node.depth);
+        let Some(next) = pibt.successor(instance, &node.config, &node.order, &low, pinned, rng)
+        else {
             continue;
         };
         // LaCAM*'s re-insertion: a configuration met again is searched from again, which gets
@@ -128,7 +140,8 @@ pub(super) fn search(instance: &Instance, clock: &Clock, max_nodes: u64, rng: &m
             (best, best_h) = (id, h);
         }
         explored.insert(next.clone(), id);
-        nodes.push(new_node(next, top, priorities, &goals));
+        let depth = nodes[top as usize].depth + 1;
+        nodes.push(new_node(next, top, depth, priorities, &goals));
         open.push(id);
     }
     Outcome::Infeasible
@@ -137,6 +150,7 @@ pub(super) fn search(instance: &Instance, clock: &Clock, max_nodes: u64, rng: &m
 fn new_node(
     config: Box<[CellId]>,
     parent: u32,
+    depth: u32,
     priorities: Box<[f32]>,
     goals: &[CellId],
 ) -> HighNode {
@@ -154,6 +168,7 @@ fn new_node(
     HighNode {
         config,
         parent,
+        depth,
         priorities,
         order: order.into_boxed_slice(),
         pending,
@@ -199,17 +214,24 @@ impl Pibt {
         }
     }
 
-    /// One successor of `config` that meets `constraints`, or `None`.
+    /// One successor of `config` that meets `constraints` and keeps the `pinned` agents where
+    /// they are, or `None`.
     fn successor(
         &mut self,
         instance: &Instance,
         config: &[CellId],
         order: &[u32],
         constraints: &Constraints,
+        pinned: impl Fn(usize) -> bool,
         rng: &mut Rng,
     ) -> Option<Box<[CellId]>> {
         for (i, &c) in config.iter().enumerate() {
             self.now[c.idx()] = i as u32;
+        }
+        for (i, &c) in config.iter().enumerate() {
+            if pinned(i) {
+                self.claim(c, i as u32);
+            }
         }
         let ok = self.assign(instance, config, order, constraints, rng);
         let result = ok.then(|| self.next.clone().into_boxed_slice());
@@ -239,6 +261,13 @@ impl Pibt {
         rng: &mut Rng,
     ) -> bool {
         for (&agent, &cell) in constraints.who.iter().zip(&constraints.cell) {
+            if self.next[agent as usize] != UNSET {
+                // Pinned in place: the constraint must agree.
+                if self.next[agent as usize] != cell {
+                    return false;
+                }
+                continue;
+            }
             if self.next_at[cell.idx()] != NONE {
                 return false;
             }
@@ -474,7 +503,13 @@ mod tests {
             })
             .collect();
         let instance = Instance::new(Grid::from_ascii(ascii).unwrap(), agents).unwrap();
-        let outcome = search(&instance, &Clock::unlimited(), 100_000, &mut Rng::new(1));
+        let outcome = search(
+            &instance,
+            &[],
+            &Clock::unlimited(),
+            100_000,
+            &mut Rng::new(1),
+        );
         (instance, outcome)
     }
 

@@ -33,7 +33,7 @@ use std::time::{Duration, Instant};
 
 pub use lns::Improvement;
 
-use super::{Cell, CellId, Halt, Instance, Options, Plan, PlanError, Stats};
+use super::{Cell, CellId, Constraint, Halt, Instance, Options, Plan, PlanError, Stats};
 use clock::Clock;
 use rng::Rng;
 use space_time::{SpaceTimeAstar, path_cost};
@@ -267,6 +267,19 @@ impl RealtimePlan {
 /// deadline comes before any complete plan, the answer is a partial plan (`complete: false`)
 /// that sends the machines short of their goals to midway destinations, not an error.
 pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimePlan, PlanError> {
+    solve_released(instance, &[], options)
+}
+
+/// [`solve`] with agent `i` kept at its start for its first `release[i]` time steps (a delayed
+/// machine; empty or short: no waits for the rest), the way `plan::replan` plans a delay.
+///
+/// # Errors
+/// As [`solve`].
+pub fn solve_released(
+    instance: &Instance,
+    release: &[u32],
+    options: &RealtimeOptions,
+) -> Result<RealtimePlan, PlanError> {
     let started = Instant::now();
     let budget = options.deadline.map(|d| d.saturating_sub(options.margin));
     let clock = Clock::new(started, budget);
@@ -274,6 +287,7 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
         .map(|i| instance.single_agent_cost(i))
         .sum();
     let mut astar = SpaceTimeAstar::default();
+    astar.release = release.to_vec();
     let mut rng = Rng::new(options.seed);
     let initial = strategy::independent_paths(instance);
     let strategies: Vec<Strategy> = match options.strategy {
@@ -293,7 +307,7 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
     );
     let mut best = match first {
         Some(found) => found,
-        None => match lacam::search(instance, &clock, options.max_lacam_nodes, &mut rng) {
+        None => match lacam::search(instance, release, &clock, options.max_lacam_nodes, &mut rng) {
             lacam::Outcome::Solved(configs) => {
                 let paths = lacam::paths(&configs);
                 let reasons = vec![
@@ -310,7 +324,16 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
                     held: vec![false; instance.n_agents()],
                 }
             }
-            lacam::Outcome::Infeasible => return Err(PlanError::Infeasible),
+            // Waits at the starts make the search incomplete: running out proves nothing then.
+            lacam::Outcome::Infeasible if release.iter().all(|&r| r == 0) => {
+                return Err(PlanError::Infeasible);
+            }
+            lacam::Outcome::Infeasible => {
+                return Err(PlanError::Halted {
+                    lower_bound,
+                    runtime_s: clock.elapsed_s(),
+                });
+            }
             lacam::Outcome::Partial(configs) => {
                 return Ok(partial(
                     instance,
@@ -325,7 +348,7 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
     let first_soc = best.soc;
 
     // 2. Optimal CBS within its share of the deadline (counted from the start).
-    if let Some(found) = run_cbs(instance, options, &clock)? {
+    if let Some(found) = run_cbs(instance, release, options, &clock)? {
         match found {
             Ok(plan) => {
                 return Ok(RealtimePlan {
@@ -461,6 +484,7 @@ fn planned(reason: &str) -> AgentOutcome {
 /// `Some(Err(lower_bound))` when it halted.
 fn run_cbs(
     instance: &Instance,
+    release: &[u32],
     options: &RealtimeOptions,
     clock: &Clock,
 ) -> Result<Option<Result<Plan, u64>>, PlanError> {
@@ -478,7 +502,17 @@ fn run_cbs(
         deadline,
         max_expansions: options.cbs_max_expansions,
     };
-    match super::solve(instance, &Options::default().with_halt(halt)) {
+    // A release is a ban on every move out of the start until then.
+    let mut base = vec![Vec::new(); instance.n_agents()];
+    for (agent, &waits) in release.iter().enumerate() {
+        let from = instance.start(agent);
+        for t in 1..=waits {
+            for &to in instance.grid().neighbours(from) {
+                base[agent].push(Constraint::Edge { from, to, t });
+            }
+        }
+    }
+    match super::solve_constrained(instance, &Options::default().with_halt(halt), base) {
         Ok(plan) => Ok(Some(Ok(plan))),
         Err(PlanError::Halted { lower_bound, .. }) => Ok(Some(Err(lower_bound))),
         Err(e) => Err(e),

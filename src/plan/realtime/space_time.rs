@@ -136,6 +136,8 @@ pub(super) struct SpaceTimeAstar {
     pub(super) expansions: u64,
     /// Searches run.
     pub(super) calls: u64,
+    /// Per agent, the time steps it must wait at its start before it may move (empty: none).
+    pub(super) release: Vec<u32>,
 }
 
 impl SpaceTimeAstar {
@@ -161,7 +163,13 @@ impl SpaceTimeAstar {
         let weight = instance.priority(agent);
         // The goal may end the path only after everybody else has passed it.
         let earliest_end = table.last_visit(goal).map_or(0, |t| t + 1);
-        let cap = table.horizon + 1;
+        let release = self.release.get(agent).copied().unwrap_or(0);
+        // Every step until `earliest_end` costs at least this: the bound keeps the search from
+        // sweeping the whole space-time of cheap waits when a goal is passed late.
+        let step_floor = weight * u64::from(grid.min_cost());
+        let bound = |h: u64, t: u32| h.max(step_floor * u64::from(earliest_end.saturating_sub(t)));
+        // Past the horizon (and the release) the world is static; see the module invariants.
+        let cap = table.horizon.max(release) + 1;
         let key = |cell: CellId, t: u32| u64::from(t.min(cap)) * n_cells + u64::from(cell.0);
         let start = instance.start(agent);
         let h0 = instance.h(agent, start)?;
@@ -172,7 +180,7 @@ impl SpaceTimeAstar {
             parent: NONE,
         });
         self.seen.insert(key(start, 0), 0);
-        self.open.push(Reverse((h0, Reverse(0), 0)));
+        self.open.push(Reverse((bound(h0, 0), Reverse(0), 0)));
         let mut expanded = 0u64;
         while let Some(Reverse((_, _, idx))) = self.open.pop() {
             let node = self.nodes[idx as usize];
@@ -185,7 +193,13 @@ impl SpaceTimeAstar {
             }
             let t1 = node.t + 1;
             let stay = std::iter::once(node.cell);
-            for next in stay.chain(grid.neighbours(node.cell).iter().copied()) {
+            // A machine released only at `release` may not leave its start before then.
+            let moves = if node.t < release {
+                &[][..]
+            } else {
+                grid.neighbours(node.cell)
+            };
+            for next in stay.chain(moves.iter().copied()) {
                 if !avoid.is_empty() && avoid[next.idx()] {
                     continue;
                 }
@@ -216,7 +230,7 @@ impl SpaceTimeAstar {
                     parent: idx,
                 });
                 self.seen.insert(k, id);
-                self.open.push(Reverse((g + h, Reverse(g), id)));
+                self.open.push(Reverse((g + bound(h, t1), Reverse(g), id)));
             }
         }
         self.expansions += expanded;
