@@ -73,15 +73,28 @@ pub(crate) fn solve_constrained(
     options: &Options,
     base: Vec<Vec<Constraint>>,
 ) -> Result<Plan, PlanError> {
+    solve_tallied(instance, options, base).map_err(|(e, _)| e)
+}
+
+/// [`solve_constrained`] that, when it fails (e.g. halts), also hands back the search's
+/// statistics: the initial and the resolved conflicts the real-time strategies rank machines by.
+pub(crate) fn solve_tallied(
+    instance: &Instance,
+    options: &Options,
+    base: Vec<Vec<Constraint>>,
+) -> Result<Plan, (PlanError, Box<Stats>)> {
     let started = Instant::now();
     let agents: Vec<usize> = (0..instance.n_agents()).collect();
     let mut search = cbs::Cbs::new(instance, options, agents, base);
-    let outcome = search.run().map_err(|e| match e {
-        PlanError::Halted { lower_bound, .. } => PlanError::Halted {
-            lower_bound,
-            runtime_s: started.elapsed().as_secs_f64(),
-        },
-        other => other,
+    let outcome = search.run().map_err(|e| {
+        let error = match e {
+            PlanError::Halted { lower_bound, .. } => PlanError::Halted {
+                lower_bound,
+                runtime_s: started.elapsed().as_secs_f64(),
+            },
+            other => other,
+        };
+        (error, Box::new(search.stats.clone()))
     })?;
     let grid = instance.grid();
     let paths: Vec<Vec<Cell>> = outcome

@@ -38,6 +38,12 @@ use clock::Clock;
 use rng::Rng;
 use space_time::{SpaceTimeAstar, path_cost};
 
+/// Conflicts per pair of agents `(a, b)`, `a < b`.
+type PairConflicts = std::collections::BTreeMap<(usize, usize), u64>;
+
+/// What CBS ended with: an optimal plan, or a lower bound and the conflicts it met.
+type CbsOutcome = Result<Plan, (u64, PairConflicts)>;
+
 /// A complete plan before improvement.
 struct Candidate {
     /// Its sum of costs.
@@ -301,6 +307,7 @@ pub fn solve_released(
         instance,
         strategies[0],
         &initial,
+        None,
         &mut astar,
         &mut rng,
         &clock.part(FIRST_PLAN_SHARE),
@@ -348,6 +355,7 @@ pub fn solve_released(
     let first_soc = best.soc;
 
     // 2. Optimal CBS within its share of the deadline (counted from the start).
+    let mut cbs_conflicts = None;
     if let Some(found) = run_cbs(instance, release, options, &clock)? {
         match found {
             Ok(plan) => {
@@ -368,18 +376,30 @@ pub fn solve_released(
                     runtime_s: clock.elapsed_s(),
                 });
             }
-            Err(bound) => lower_bound = lower_bound.max(bound),
+            Err((bound, pairs)) => {
+                lower_bound = lower_bound.max(bound);
+                cbs_conflicts = Some(pairs);
+            }
         }
     }
 
     // 3. The other strategies, while in the first half of the deadline; the cheapest plan wins.
     let pp_clock = clock.part(PRIORITIZED_SHARE);
-    for &strategy in &strategies[1..] {
-        if clock.part(0.5).out() {
-            break;
+    // Strategy 1 runs again when CBS has counted the conflicts (the first plan had only the
+    // independent paths to count on).
+    for (k, &strategy) in strategies.iter().enumerate() {
+        let again = strategy == Strategy::MostConflicts && cbs_conflicts.is_some();
+        if (k == 0 && !again) || clock.part(0.5).out() {
+            continue;
         }
         if let Some(found) = prioritized_candidate(
-            instance, strategy, &initial, &mut astar, &mut rng, &pp_clock,
+            instance,
+            strategy,
+            &initial,
+            cbs_conflicts.as_ref(),
+            &mut astar,
+            &mut rng,
+            &pp_clock,
         ) && found.soc < best.soc
         {
             best = found;
@@ -446,11 +466,12 @@ fn prioritized_candidate(
     instance: &Instance,
     strategy: Strategy,
     initial: &[Vec<CellId>],
+    counted: Option<&PairConflicts>,
     astar: &mut SpaceTimeAstar,
     rng: &mut Rng,
     clock: &Clock,
 ) -> Option<Candidate> {
-    let order = strategy::order(strategy, instance, initial, rng);
+    let order = strategy::order(strategy, instance, initial, counted, rng);
     let paths = prioritized::plan(instance, &order, astar, clock)?;
     let mut held = vec![false; instance.n_agents()];
     for &a in &order.held {
@@ -481,13 +502,14 @@ fn planned(reason: &str) -> AgentOutcome {
 }
 
 /// Optimal CBS within its share: `None` when skipped, `Some(Ok(plan))` when it finished,
-/// `Some(Err(lower_bound))` when it halted.
+/// `Some(Err((lower_bound, conflicts)))` when it halted, with the conflicts it met per pair of
+/// agents (initial and resolved).
 fn run_cbs(
     instance: &Instance,
     release: &[u32],
     options: &RealtimeOptions,
     clock: &Clock,
-) -> Result<Option<Result<Plan, u64>>, PlanError> {
+) -> Result<Option<CbsOutcome>, PlanError> {
     let deadline = clock.share(options.cbs_share);
     // CBS checks the clock only between CT nodes, and its root (every initial path and the
     // conflict graph's heuristic) cannot be interrupted: for large fleets it alone would overrun.
@@ -512,10 +534,17 @@ fn run_cbs(
             }
         }
     }
-    match super::solve_constrained(instance, &Options::default().with_halt(halt), base) {
+    match super::solve_tallied(instance, &Options::default().with_halt(halt), base) {
         Ok(plan) => Ok(Some(Ok(plan))),
-        Err(PlanError::Halted { lower_bound, .. }) => Ok(Some(Err(lower_bound))),
-        Err(e) => Err(e),
+        Err((PlanError::Halted { lower_bound, .. }, stats)) => {
+            // Strategy 1 counts over the initial and the updated conflicts, as CBS met them.
+            let mut pairs = stats.initial_conflicts.by_pair;
+            for (pair, count) in stats.resolved_conflicts.by_pair {
+                *pairs.entry(pair).or_default() += count;
+            }
+            Ok(Some(Err((lower_bound, pairs))))
+        }
+        Err((e, _)) => Err(e),
     }
 }
 

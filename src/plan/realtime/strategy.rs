@@ -5,6 +5,8 @@
 //! Every strategy starts from the machines' independent cheapest paths (no other machine around),
 //! the paper's initial paths.
 
+use std::collections::BTreeMap;
+
 use rustc_hash::FxHashMap;
 
 use super::Strategy;
@@ -50,15 +52,24 @@ pub(super) fn independent_paths(instance: &Instance) -> Vec<Vec<CellId>> {
         .collect()
 }
 
-/// The order `strategy` gives, from the independent paths `initial`.
+/// The order `strategy` gives, from the independent paths `initial`; strategy 1 ranks by the
+/// conflicts CBS `counted` per pair of agents (initial and updated) when it has them, else by
+/// the conflicts among the independent paths.
 pub(super) fn order(
     strategy: Strategy,
     instance: &Instance,
     initial: &[Vec<CellId>],
+    counted: Option<&BTreeMap<(usize, usize), u64>>,
     rng: &mut Rng,
 ) -> Order {
     match strategy {
-        Strategy::MostConflicts => most_conflicts(instance, initial),
+        Strategy::MostConflicts => match counted {
+            Some(pairs) => most_conflicts(instance, pairs.clone(), "CBS met"),
+            None => {
+                let pairs = pair_conflicts(initial).into_iter().collect();
+                most_conflicts(instance, pairs, "its initial path had")
+            }
+        },
         Strategy::SameDirection => same_direction(instance),
         Strategy::IndependentRegions => independent_regions(instance, initial, rng),
         Strategy::LowerCostFirst => lower_cost_first(instance),
@@ -103,15 +114,16 @@ fn pair_conflicts(paths: &[Vec<CellId>]) -> FxHashMap<(usize, usize), u64> {
 
 /// Strategy 1: hold back the machines with the most conflicts, one by one, counting again after
 /// each removal, until the rest have conflict-free initial paths.
-fn most_conflicts(instance: &Instance, initial: &[Vec<CellId>]) -> Order {
+fn most_conflicts(
+    instance: &Instance,
+    pairs: BTreeMap<(usize, usize), u64>,
+    counted: &str,
+) -> Order {
     let n = instance.n_agents();
-    let pairs = pair_conflicts(initial);
     let mut partners: Vec<Vec<(usize, u64)>> = vec![Vec::new(); n];
     let mut count = vec![0u64; n];
-    // Sorted, so the removal order does not depend on the hash order.
-    let mut sorted: Vec<_> = pairs.into_iter().collect();
-    sorted.sort_unstable();
-    for ((a, b), c) in sorted {
+    // A sorted map, so the removal order does not depend on the hash order.
+    for ((a, b), c) in pairs {
         partners[a].push((b, c));
         partners[b].push((a, c));
         count[a] += c;
@@ -144,7 +156,7 @@ fn most_conflicts(instance: &Instance, initial: &[Vec<CellId>]) -> Order {
         .map(|i| {
             if held_flag[i] {
                 format!(
-                    "held back at its start: its initial path had {} conflicts with the others, \
+                    "held back at its start: {counted} {} conflicts with the others, \
                      {} still when it was removed",
                     initial_count[i], at_removal[i]
                 )
@@ -337,11 +349,37 @@ mod tests {
     }
 
     #[test]
+    fn strategy_one_ranks_by_the_conflicts_cbs_counted() {
+        // The independent paths say a0 is the trouble maker; CBS's tally says a2 and a1 are.
+        let inst = instance(&[((2, 0), (2, 4)), ((0, 2), (4, 2)), ((0, 3), (4, 3))]);
+        let initial = independent_paths(&inst);
+        let counted = BTreeMap::from([((1, 2), 5)]);
+        let order = order(
+            Strategy::MostConflicts,
+            &inst,
+            &initial,
+            Some(&counted),
+            &mut Rng::new(1),
+        );
+        assert_eq!(order.held, vec![1], "ties go to the lower index");
+        assert_eq!(order.first, vec![0, 2]);
+        assert!(
+            order.reasons[1].contains("CBS met 5"),
+            "{}",
+            order.reasons[1]
+        );
+    }
+
+    #[test]
     fn the_worst_trouble_maker_is_held_back() {
         // a0 meets a1 at (2, 2) at time 2; a2 meets nobody.
         let inst = instance(&[((2, 0), (2, 4)), ((0, 2), (4, 2)), ((0, 3), (4, 3))]);
         let initial = independent_paths(&inst);
-        let order = most_conflicts(&inst, &initial);
+        let order = most_conflicts(
+            &inst,
+            pair_conflicts(&initial).into_iter().collect(),
+            "its initial path had",
+        );
         let pairs = pair_conflicts(&initial);
         assert!(pairs.keys().all(|&(a, _)| a == 0), "{pairs:?}");
         assert_eq!(order.held, vec![0]);
