@@ -58,8 +58,10 @@ struct Candidate {
     held: Vec<bool>,
 }
 
-/// Above this many machines a deadline run skips CBS (its root alone may overrun the deadline).
-const CBS_MAX_AGENTS: usize = 300;
+/// Above this many machines a deadline run skips CBS: it checks the clock only between CT
+/// nodes, and one node can take seconds (den520d with 200 machines: a 1.45 s limit ended after
+/// 2.94 s), while prioritised planning and LNS get within 0.1 % of the optimum there.
+const CBS_MAX_AGENTS: usize = 150;
 
 /// The share of the deadline the first prioritised planning may use before LaCAM takes over.
 const FIRST_PLAN_SHARE: f64 = 0.1;
