@@ -33,10 +33,16 @@ use std::time::{Duration, Instant};
 
 pub use lns::Improvement;
 
-use super::{Cell, CellId, Halt, Instance, Options, Plan, PlanError, Stats};
+use super::{Cell, CellId, Constraint, Halt, Instance, Options, Plan, PlanError, Stats};
 use clock::Clock;
 use rng::Rng;
 use space_time::{SpaceTimeAstar, path_cost};
+
+/// Conflicts per pair of agents `(a, b)`, `a < b`.
+type PairConflicts = std::collections::BTreeMap<(usize, usize), u64>;
+
+/// What CBS ended with: an optimal plan, or a lower bound and the conflicts it met.
+type CbsOutcome = Result<Plan, (u64, PairConflicts)>;
 
 /// A complete plan before improvement.
 struct Candidate {
@@ -52,8 +58,10 @@ struct Candidate {
     held: Vec<bool>,
 }
 
-/// Above this many machines a deadline run skips CBS (its root alone may overrun the deadline).
-const CBS_MAX_AGENTS: usize = 300;
+/// Above this many machines a deadline run skips CBS: it checks the clock only between CT
+/// nodes, and one node can take seconds (den520d with 200 machines: a 1.45 s limit ended after
+/// 2.94 s), while prioritised planning and LNS get within 0.1 % of the optimum there.
+const CBS_MAX_AGENTS: usize = 150;
 
 /// The share of the deadline the first prioritised planning may use before LaCAM takes over.
 const FIRST_PLAN_SHARE: f64 = 0.1;
@@ -267,6 +275,19 @@ impl RealtimePlan {
 /// deadline comes before any complete plan, the answer is a partial plan (`complete: false`)
 /// that sends the machines short of their goals to midway destinations, not an error.
 pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimePlan, PlanError> {
+    solve_released(instance, &[], options)
+}
+
+/// [`solve`] with agent `i` kept at its start for its first `release[i]` time steps (a delayed
+/// machine; empty or short: no waits for the rest), the way `plan::replan` plans a delay.
+///
+/// # Errors
+/// As [`solve`].
+pub fn solve_released(
+    instance: &Instance,
+    release: &[u32],
+    options: &RealtimeOptions,
+) -> Result<RealtimePlan, PlanError> {
     let started = Instant::now();
     let budget = options.deadline.map(|d| d.saturating_sub(options.margin));
     let clock = Clock::new(started, budget);
@@ -274,6 +295,7 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
         .map(|i| instance.single_agent_cost(i))
         .sum();
     let mut astar = SpaceTimeAstar::default();
+    astar.release = release.to_vec();
     let mut rng = Rng::new(options.seed);
     let initial = strategy::independent_paths(instance);
     let strategies: Vec<Strategy> = match options.strategy {
@@ -287,13 +309,14 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
         instance,
         strategies[0],
         &initial,
+        None,
         &mut astar,
         &mut rng,
         &clock.part(FIRST_PLAN_SHARE),
     );
     let mut best = match first {
         Some(found) => found,
-        None => match lacam::search(instance, &clock, options.max_lacam_nodes, &mut rng) {
+        None => match lacam::search(instance, release, &clock, options.max_lacam_nodes, &mut rng) {
             lacam::Outcome::Solved(configs) => {
                 let paths = lacam::paths(&configs);
                 let reasons = vec![
@@ -310,7 +333,16 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
                     held: vec![false; instance.n_agents()],
                 }
             }
-            lacam::Outcome::Infeasible => return Err(PlanError::Infeasible),
+            // Waits at the starts make the search incomplete: running out proves nothing then.
+            lacam::Outcome::Infeasible if release.iter().all(|&r| r == 0) => {
+                return Err(PlanError::Infeasible);
+            }
+            lacam::Outcome::Infeasible => {
+                return Err(PlanError::Halted {
+                    lower_bound,
+                    runtime_s: clock.elapsed_s(),
+                });
+            }
             lacam::Outcome::Partial(configs) => {
                 return Ok(partial(
                     instance,
@@ -325,7 +357,8 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
     let first_soc = best.soc;
 
     // 2. Optimal CBS within its share of the deadline (counted from the start).
-    if let Some(found) = run_cbs(instance, options, &clock)? {
+    let mut cbs_conflicts = None;
+    if let Some(found) = run_cbs(instance, release, options, &clock)? {
         match found {
             Ok(plan) => {
                 return Ok(RealtimePlan {
@@ -345,18 +378,30 @@ pub fn solve(instance: &Instance, options: &RealtimeOptions) -> Result<RealtimeP
                     runtime_s: clock.elapsed_s(),
                 });
             }
-            Err(bound) => lower_bound = lower_bound.max(bound),
+            Err((bound, pairs)) => {
+                lower_bound = lower_bound.max(bound);
+                cbs_conflicts = Some(pairs);
+            }
         }
     }
 
     // 3. The other strategies, while in the first half of the deadline; the cheapest plan wins.
     let pp_clock = clock.part(PRIORITIZED_SHARE);
-    for &strategy in &strategies[1..] {
-        if clock.part(0.5).out() {
-            break;
+    // Strategy 1 runs again when CBS has counted the conflicts (the first plan had only the
+    // independent paths to count on).
+    for (k, &strategy) in strategies.iter().enumerate() {
+        let again = strategy == Strategy::MostConflicts && cbs_conflicts.is_some();
+        if (k == 0 && !again) || clock.part(0.5).out() {
+            continue;
         }
         if let Some(found) = prioritized_candidate(
-            instance, strategy, &initial, &mut astar, &mut rng, &pp_clock,
+            instance,
+            strategy,
+            &initial,
+            cbs_conflicts.as_ref(),
+            &mut astar,
+            &mut rng,
+            &pp_clock,
         ) && found.soc < best.soc
         {
             best = found;
@@ -423,11 +468,12 @@ fn prioritized_candidate(
     instance: &Instance,
     strategy: Strategy,
     initial: &[Vec<CellId>],
+    counted: Option<&PairConflicts>,
     astar: &mut SpaceTimeAstar,
     rng: &mut Rng,
     clock: &Clock,
 ) -> Option<Candidate> {
-    let order = strategy::order(strategy, instance, initial, rng);
+    let order = strategy::order(strategy, instance, initial, counted, rng);
     let paths = prioritized::plan(instance, &order, astar, clock)?;
     let mut held = vec![false; instance.n_agents()];
     for &a in &order.held {
@@ -458,12 +504,14 @@ fn planned(reason: &str) -> AgentOutcome {
 }
 
 /// Optimal CBS within its share: `None` when skipped, `Some(Ok(plan))` when it finished,
-/// `Some(Err(lower_bound))` when it halted.
+/// `Some(Err((lower_bound, conflicts)))` when it halted, with the conflicts it met per pair of
+/// agents (initial and resolved).
 fn run_cbs(
     instance: &Instance,
+    release: &[u32],
     options: &RealtimeOptions,
     clock: &Clock,
-) -> Result<Option<Result<Plan, u64>>, PlanError> {
+) -> Result<Option<CbsOutcome>, PlanError> {
     let deadline = clock.share(options.cbs_share);
     // CBS checks the clock only between CT nodes, and its root (every initial path and the
     // conflict graph's heuristic) cannot be interrupted: for large fleets it alone would overrun.
@@ -478,10 +526,27 @@ fn run_cbs(
         deadline,
         max_expansions: options.cbs_max_expansions,
     };
-    match super::solve(instance, &Options::default().with_halt(halt)) {
+    // A release is a ban on every move out of the start until then.
+    let mut base = vec![Vec::new(); instance.n_agents()];
+    for (agent, &waits) in release.iter().enumerate() {
+        let from = instance.start(agent);
+        for t in 1..=waits {
+            for &to in instance.grid().neighbours(from) {
+                base[agent].push(Constraint::Edge { from, to, t });
+            }
+        }
+    }
+    match super::solve_tallied(instance, &Options::default().with_halt(halt), base) {
         Ok(plan) => Ok(Some(Ok(plan))),
-        Err(PlanError::Halted { lower_bound, .. }) => Ok(Some(Err(lower_bound))),
-        Err(e) => Err(e),
+        Err((PlanError::Halted { lower_bound, .. }, stats)) => {
+            // Strategy 1 counts over the initial and the updated conflicts, as CBS met them.
+            let mut pairs = stats.initial_conflicts.by_pair;
+            for (pair, count) in stats.resolved_conflicts.by_pair {
+                *pairs.entry(pair).or_default() += count;
+            }
+            Ok(Some(Err((lower_bound, pairs))))
+        }
+        Err((e, _)) => Err(e),
     }
 }
 
