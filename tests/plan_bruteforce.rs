@@ -10,7 +10,7 @@ use std::collections::{BinaryHeap, HashMap};
 
 use proptest::prelude::*;
 use sitefleet::plan::{
-    self, Agent, Cell, Grid, Halt, HighLevelHeuristic, Instance, Options, PlanError,
+    self, Agent, Cell, Grid, Halt, HighLevelHeuristic, InitialPaths, Instance, Options, PlanError,
 };
 
 type Joint = (Vec<u32>, u32);
@@ -217,7 +217,8 @@ fn shaped_case() -> impl Strategy<Value = Case> {
 }
 
 /// Plain CBS with only rectangle reasoning, only corridor reasoning, each with conflict
-/// prioritisation (the MDD-classified path), or every technique on.
+/// prioritisation (the MDD-classified path), or every technique on (with bidirectional A*
+/// initial paths, or the table's).
 fn symmetry_options(which: usize) -> Options {
     let mut options = Options::plain();
     match which {
@@ -231,6 +232,12 @@ fn symmetry_options(which: usize) -> Options {
             options.corridor_reasoning = true;
             options.prioritize_conflicts = true;
             options.heuristic = HighLevelHeuristic::Cg;
+        }
+        4 => {
+            options = Options {
+                initial_paths: InitialPaths::Bidirectional,
+                ..Options::default()
+            }
         }
         _ => options = Options::default(),
     }
@@ -353,12 +360,12 @@ proptest! {
     })]
 
     #[test]
-    fn symmetry_reasoning_is_optimal_on_random_maps(case in case(), which in 0usize..5) {
+    fn symmetry_reasoning_is_optimal_on_random_maps(case in case(), which in 0usize..6) {
         check(&case, &symmetry_options(which), 1.0, Budget::MayHalt)?;
     }
 
     #[test]
-    fn symmetry_reasoning_is_optimal_on_rooms_and_corridors(case in shaped_case(), which in 0usize..5) {
+    fn symmetry_reasoning_is_optimal_on_rooms_and_corridors(case in shaped_case(), which in 0usize..6) {
         check(&case, &symmetry_options(which), 1.0, Budget::MayHalt)?;
     }
 

@@ -4,7 +4,8 @@
 use std::path::PathBuf;
 
 use sitefleet::plan::{
-    self, Agent, Cell, Grid, HighLevelHeuristic, Instance, Options, PlanError, movingai,
+    self, Agent, Cell, Grid, HighLevelHeuristic, InitialPaths, Instance, Options, PlanError,
+    movingai,
 };
 
 fn c(x: u32, y: u32) -> Cell {
@@ -36,6 +37,11 @@ fn every_option() -> Vec<(&'static str, Options)> {
     let mut o = Options::plain();
     o.corridor_reasoning = true;
     list.push(("corridor", o));
+    let o = Options {
+        initial_paths: InitialPaths::Bidirectional,
+        ..Options::default()
+    };
+    list.push(("bidirectional", o));
     list
 }
 

@@ -50,6 +50,10 @@ pub struct Args {
     /// independent-regions, lower-cost-first); all four when absent.
     #[arg(long, requires = "deadline")]
     pub strategy: Option<realtime::Strategy>,
+    /// How CBS finds the first paths: `table` (A* on the distance tables) or `bidirectional`
+    /// (the paper's bidirectional A*).
+    #[arg(long, value_name = "HOW", default_value = "table")]
+    pub initial_paths: String,
     /// Write the paths here, one line per agent in scenario order: `x,y x,y …`.
     #[arg(long, value_name = "FILE")]
     pub paths: Option<PathBuf>,
@@ -64,7 +68,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         return run_realtime(args, deadline(seconds)?);
     }
     let instance = args.instance.read()?;
-    let options = options(args.suboptimality, args.time_limit)?;
+    let options = Options {
+        initial_paths: initial_paths(&args.initial_paths)?,
+        ..options(args.suboptimality, args.time_limit)?
+    };
     let started = Instant::now();
     match plan::solve(&instance, &options) {
         Ok(plan) => {
@@ -211,6 +218,17 @@ pub(super) fn deadline(seconds: f64) -> Result<Duration, Failure> {
         Err(Failure::bad_input(anyhow::anyhow!(
             "--deadline must be a positive number of seconds, found {seconds}"
         )))
+    }
+}
+
+/// `--initial-paths`: `table` or `bidirectional`.
+pub(super) fn initial_paths(how: &str) -> Result<plan::InitialPaths, Failure> {
+    match how {
+        "table" => Ok(plan::InitialPaths::Table),
+        "bidirectional" => Ok(plan::InitialPaths::Bidirectional),
+        other => Err(Failure::bad_input(anyhow::anyhow!(
+            "--initial-paths must be table or bidirectional, found {other:?}"
+        ))),
     }
 }
 

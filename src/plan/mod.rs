@@ -9,7 +9,8 @@
 //!
 //! Where things live: `grid.rs` ([`Grid`], [`Cell`]), `instance.rs` ([`Instance`] and the
 //! distance tables), `constraints.rs`, `low_level.rs` (space-time A* and its focal variant),
-//! `cbs/` (the high level and one file per technique), [`validate`] (the independent checker),
+//! `cbs/` (the high level and one file per technique), `bidirectional.rs` (the paper's
+//! bidirectional A* for the initial paths), [`validate`] (the independent checker),
 //! [`movingai`] (benchmark files), [`replan`] (emergencies: replanning from the fleet's state at a time step), `options.rs` ([`Options`], [`Halt`]), `site.rs` ([`site_instance`]: a site grid and fleet
 //! as a planning problem), `solution.rs` ([`Plan`],
 //! [`Stats`]).
@@ -31,6 +32,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod bidirectional;
 mod cbs;
 mod constraints;
 mod error;
@@ -52,7 +54,7 @@ pub use constraints::Constraint;
 pub use error::PlanError;
 pub use grid::{Cell, CellId, Grid};
 pub use instance::{Agent, Instance};
-pub use options::{Halt, HighLevelHeuristic, Options};
+pub use options::{Halt, HighLevelHeuristic, InitialPaths, Options};
 pub use site::site_instance;
 pub use solution::{CellConflicts, ConflictTally, Plan, Stats};
 pub use validate::{Cost, ValidationError, validate};
@@ -64,6 +66,38 @@ pub use validate::{Cost, ValidationError, validate};
 /// [`PlanError::Halted`] with the best lower bound when `options.halt` fires first.
 pub fn solve(instance: &Instance, options: &Options) -> Result<Plan, PlanError> {
     solve_constrained(instance, options, vec![Vec::new(); instance.n_agents()])
+}
+
+/// Every agent's cheapest path alone (no constraints, no other agents), found `how`: the
+/// cells and the cost (priority included). The benchmark of [`InitialPaths`] times this; with
+/// [`InitialPaths::Table`] the distance tables were already built by [`Instance::new`].
+pub fn initial_paths(instance: &Instance, how: InitialPaths) -> Vec<(Vec<Cell>, u64)> {
+    let grid = instance.grid();
+    (0..instance.n_agents())
+        .filter_map(|agent| {
+            let (cells, cost) = match how {
+                InitialPaths::Bidirectional => {
+                    bidirectional::cheapest_path(grid, instance.start(agent), instance.goal(agent))
+                        .map(|(cells, cost)| (cells, cost * instance.priority(agent)))?
+                }
+                InitialPaths::Table => {
+                    let table = constraints::ConstraintTable::new(instance.goal(agent), []);
+                    let cat = low_level::Cat::default();
+                    let query = low_level::Query {
+                        instance,
+                        agent,
+                        table: &table,
+                        cat: &cat,
+                        cat_agent: agent,
+                        own: None,
+                    };
+                    let path = low_level::find_path(&query, &mut 0)?;
+                    (path.cells, path.cost)
+                }
+            };
+            Some((cells.into_iter().map(|c| grid.cell(c)).collect(), cost))
+        })
+        .collect()
 }
 
 /// [`solve`] with `base[i]` binding agent `i` in every CT node (e.g. a delayed machine that may

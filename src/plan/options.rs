@@ -14,6 +14,17 @@ pub enum HighLevelHeuristic {
     Wdg,
 }
 
+/// How the root of CBS finds each agent's first, unconstrained path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum InitialPaths {
+    /// Space-time A* guided by the agent's exact distance table (the low level, with
+    /// conflict-avoidance tie-breaking).
+    Table,
+    /// The paper's bidirectional A* on the grid, guided by the Manhattan distance: no table
+    /// needed, no conflict-avoidance tie-breaking.
+    Bidirectional,
+}
+
 /// When a search gives up: a deadline, a budget of expanded CT nodes, or both.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Halt {
@@ -66,6 +77,8 @@ pub struct Options {
     pub rectangle_reasoning: bool,
     /// Split corridor conflicts with range constraints on the corridor's ends (Li et al. 2020).
     pub corridor_reasoning: bool,
+    /// How the root finds the first paths (agents with base constraints always use the table).
+    pub initial_paths: InitialPaths,
 }
 
 impl Default for Options {
@@ -80,6 +93,7 @@ impl Default for Options {
             conflict_avoidance: true,
             rectangle_reasoning: true,
             corridor_reasoning: true,
+            initial_paths: InitialPaths::Table,
         }
     }
 }
@@ -97,6 +111,7 @@ impl Options {
             conflict_avoidance: false,
             rectangle_reasoning: false,
             corridor_reasoning: false,
+            initial_paths: InitialPaths::Table,
         }
     }
 

@@ -51,6 +51,13 @@ pub struct MapfArgs {
     /// The paper's instance file (origin bottom-left, as the paper draws it).
     #[arg(long, default_value = "../shared/paper/map2-50-agents.json")]
     pub paper_file: PathBuf,
+    /// How CBS finds the first paths: table or bidirectional.
+    #[arg(long, value_name = "HOW", default_value = "table")]
+    pub initial_paths: String,
+    /// Time the initial paths instead of solving: distance tables + table-driven A* against
+    /// the paper's bidirectional A*, per instance (costs checked equal).
+    #[arg(long)]
+    pub compare_initial: bool,
     /// Runs of the paper's instance; the best and the median time are printed.
     #[arg(long, default_value_t = 20)]
     pub runs: usize,
@@ -98,6 +105,7 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.target_reasoning &= !args.no_target;
     base.rectangle_reasoning &= !args.no_rectangle;
     base.corridor_reasoning &= !args.no_corridor;
+    base.initial_paths = crate::cli::mapf::initial_paths(&args.initial_paths)?;
     if args.paper {
         return paper(args, &base);
     }
@@ -114,6 +122,9 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
         "{:<24} {:<9} {:>4} {:>6} {:>9} {:>8} {:>8} {:>9} {:>6} {:>6}",
         "map", "scen", "k", "solved", "runtime_s", "soc", "lb", "ct_nodes", "rect", "corr"
     );
+    if args.compare_initial {
+        return compare_initial(args);
+    }
     let mut tally = Tally::default();
     if args.weighted {
         let ks = args.k.clone().unwrap_or_else(|| vec![20, 50, 100]);
@@ -214,6 +225,66 @@ fn bench_one(
         }
     }
     std::io::Write::flush(&mut std::io::stdout()).map_err(Failure::internal)?;
+    Ok(())
+}
+
+/// Times every instance's initial paths both ways and prints one row each and the totals.
+/// The table side includes building the distance tables (`Instance::new`), which CBS needs
+/// anyway for its heuristics, but which the paper's bidirectional A* does without.
+fn compare_initial(args: &MapfArgs) -> Result<(), Failure> {
+    println!(
+        "{:<24} {:<9} {:>4} {:>10} {:>10} {:>10} {:>10}",
+        "map", "scen", "k", "tables_ms", "astar_ms", "table_ms", "bidir_ms"
+    );
+    let ks = args.k.clone().unwrap_or_else(|| vec![10, 20, 50, 100, 200]);
+    let (mut table_total, mut bidir_total) = (0.0, 0.0);
+    for map in MAPS
+        .iter()
+        .filter(|m| args.only.as_ref().is_none_or(|o| m.contains(o.as_str())))
+    {
+        for scen in ["random-1", "random-2"] {
+            for &k in &ks {
+                let read = movingai::read_instance(
+                    &args.dir.join(format!("{map}.map")),
+                    &args.dir.join(format!("{map}-{scen}.scen")),
+                    k,
+                )
+                .map_err(Failure::bad_input)?;
+                let started = Instant::now();
+                let instance = plan::Instance::new(read.grid().clone(), read.agents().to_vec())
+                    .map_err(Failure::internal)?;
+                let tables = started.elapsed().as_secs_f64();
+                let started = Instant::now();
+                let by_table = plan::initial_paths(&instance, plan::InitialPaths::Table);
+                let astar = started.elapsed().as_secs_f64();
+                let started = Instant::now();
+                let by_bidir = plan::initial_paths(&instance, plan::InitialPaths::Bidirectional);
+                let bidir = started.elapsed().as_secs_f64();
+                let costs = |paths: &[(Vec<plan::Cell>, u64)]| -> Vec<u64> {
+                    paths.iter().map(|p| p.1).collect()
+                };
+                if costs(&by_table) != costs(&by_bidir) || by_table.len() != k {
+                    return Err(Failure::internal(anyhow::anyhow!(
+                        "{map} {scen} k={k}: the two searches disagree on the cheapest costs"
+                    )));
+                }
+                table_total += tables + astar;
+                bidir_total += bidir;
+                println!(
+                    "{map:<24} {scen:<9} {k:>4} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+                    tables * 1e3,
+                    astar * 1e3,
+                    (tables + astar) * 1e3,
+                    bidir * 1e3
+                );
+            }
+        }
+    }
+    println!(
+        "total: tables + table A* {:.1} ms, bidirectional A* {:.1} ms",
+        table_total * 1e3,
+        bidir_total * 1e3
+    );
     Ok(())
 }
 

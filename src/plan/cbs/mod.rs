@@ -33,7 +33,7 @@ use super::constraints::{Constraint, ConstraintTable};
 use super::hash::FxMap;
 use super::low_level::{self, Cat, Path, Query};
 use super::solution::ConflictTally;
-use super::{HighLevelHeuristic, Instance, Options, PlanError, Stats};
+use super::{HighLevelHeuristic, InitialPaths, Instance, Options, PlanError, Stats, bidirectional};
 
 type NodeId = u32;
 const NO_PARENT: NodeId = NodeId::MAX;
@@ -359,9 +359,22 @@ impl<'a> Cbs<'a> {
                 Cat::default()
             };
             let base = self.base[local].clone();
-            let (path, lb) = self
-                .plan(local, &base, &cat, None)
-                .ok_or(PlanError::Infeasible)?;
+            let (path, lb) = match self.options.initial_paths {
+                InitialPaths::Bidirectional if base.is_empty() => {
+                    let agent = self.agents[local];
+                    let (cells, cost) = bidirectional::cheapest_path(
+                        self.instance.grid(),
+                        self.instance.start(agent),
+                        self.instance.goal(agent),
+                    )
+                    .ok_or(PlanError::Infeasible)?;
+                    let cost = cost * self.instance.priority(agent);
+                    (Path { cells, cost }, cost)
+                }
+                _ => self
+                    .plan(local, &base, &cat, None)
+                    .ok_or(PlanError::Infeasible)?,
+            };
             planned.push(path);
             lbs.push(lb);
         }
