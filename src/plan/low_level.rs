@@ -192,6 +192,8 @@ pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path>
     let h0 = query.h(nodes[0].cell, 0)?;
     best.insert(query.key(nodes[0].cell, 0), 0);
     open.push(Reverse((h0, 0u32, Reverse(0u64), 0u32)));
+    // Reused by every expansion: at most five successors.
+    let mut children = Vec::with_capacity(5);
     while let Some(Reverse((_, _, _, idx))) = open.pop() {
         let node = &nodes[idx as usize];
         if best.get(&query.key(node.cell, node.t)) != Some(&idx) {
@@ -201,11 +203,11 @@ pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path>
             return Some(query.path(&nodes, idx));
         }
         *expansions += 1;
-        let mut children = Vec::new();
+        children.clear();
         query.successors(node, |cell, t, g, conflicts| {
             children.push((cell, t, g, conflicts))
         });
-        for (cell, t, g, conflicts) in children {
+        for &(cell, t, g, conflicts) in &children {
             let Some(h) = query.h(cell, t) else { continue };
             let key = query.key(cell, t);
             if let Some(&old) = best.get(&key) {
@@ -246,6 +248,7 @@ pub(crate) fn find_path_focal(
     let mut focal: BTreeSet<(u32, u64, u32)> = BTreeSet::from([(0, f_of[0], 0)]);
     let bound_of = |f_min: u64| (f_min as f64 * w).floor() as u64;
     let mut f_min = f_of[0];
+    let mut children = Vec::with_capacity(5);
     while let Some(&(conflicts, f, idx)) = focal.first() {
         focal.remove(&(conflicts, f, idx));
         open.remove(&(f, conflicts, idx));
@@ -256,12 +259,12 @@ pub(crate) fn find_path_focal(
             return Some((query.path(&nodes, idx), lower));
         }
         *expansions += 1;
-        let mut children = Vec::new();
+        children.clear();
         query.successors(node, |cell, t, g, conflicts| {
             children.push((cell, t, g, conflicts))
         });
         let bound = bound_of(f_min);
-        for (cell, t, g, conflicts) in children {
+        for &(cell, t, g, conflicts) in &children {
             let Some(h) = query.h(cell, t) else { continue };
             let key = query.key(cell, t);
             if let Some(&old_idx) = best.get(&key) {
