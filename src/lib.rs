@@ -9,6 +9,8 @@
 //! 3. [`plan`] plans conflict-free paths for a fleet of machines with Conflict-Based Search.
 //! 4. [`advise`] measures which layout changes and which machines matter, by re-planning.
 //! 5. [`export`] writes BCF issues, the IFC with a 4D schedule appended, timetables and a report.
+//! 6. [`pipeline`] runs those as stages that read and write the documented stage files
+//!    (grid.json, plan.json, advice.json), so each can be re-run alone.
 //!
 //! A module uses only modules above it in this list; [`cli`] sits on top of all of them, and
 //! [`atomic`] (atomic file writes) serves every layer that writes files.
@@ -19,5 +21,6 @@ pub mod atomic;
 pub mod cli;
 pub mod export;
 pub mod ifc;
+pub mod pipeline;
 pub mod plan;
 pub mod site;

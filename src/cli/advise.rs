@@ -108,7 +108,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     )?;
 
     let b = &advice.baseline;
-    println!(
+    super::progress::sayln!(
         "{}: {} machines, {}; baseline {} CT nodes, {} initial conflicts, {:.3} s; {} changes measured, {} kept",
         model_path.display(),
         b.machines,
@@ -120,9 +120,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         advice.suggestions.len()
     );
     for (rank, s) in advice.suggestions.iter().enumerate() {
-        println!("{}. [{}] {}", rank + 1, s.id, s.sentence);
+        super::progress::sayln!("{}. [{}] {}", rank + 1, s.id, s.sentence);
     }
-    println!("wrote {}: advice.json, conflicts.json", out.display());
+    super::progress::sayln!("wrote {}: advice.json, conflicts.json", out.display());
     Ok(())
 }
 
@@ -133,7 +133,7 @@ fn inputs(args: &Args) -> anyhow::Result<(PathBuf, PathBuf)> {
     } else {
         args.input.clone()
     };
-    let fleet = super::run::fleet_file(args.fleet.as_deref(), &model)?;
+    let fleet = crate::pipeline::fleet_file(args.fleet.as_deref(), &model)?;
     Ok((model, fleet))
 }
 

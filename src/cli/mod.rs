@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod advise;
 mod bench;
+mod export;
 mod import;
 mod inspect;
 mod mapf;
@@ -60,6 +61,8 @@ pub enum Command {
     Run(run::Args),
     /// Measure layout changes and machine removals by re-planning; write advice.json, conflicts.json.
     Advise(advise::Args),
+    /// Write the timetables, the 4D IFC, the BCF archive and the report from DIR's stage files.
+    Export(export::Args),
     /// Benchmarks: `bench import FILES…` (IFC throughput), `bench mapf` / `bench realtime` (the
     /// MovingAI set), `bench replan` (emergency replans on the samples).
     Bench(bench::Args),
@@ -104,6 +107,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Replan(args) => replan::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Advise(args) => advise::run(&args),
+        Command::Export(args) => export::run(&args),
         Command::Bench(args) => bench::run(&args),
     };
     match result {

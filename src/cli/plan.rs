@@ -1,24 +1,23 @@
-//! `sitefleet plan DIR [--fleet F] [--deadline S]`: the planning stage on its own.
+//! `sitefleet plan DIR [--fleet F] [--deadline S] [--suboptimality W]`: the planning stage alone.
 //!
 //! Reads `DIR/grid.json` (written by `sitefleet import`) and the fleet file, plans every machine
-//! within the deadline and writes `DIR/plan.json` (docs/formats.md, version 1) atomically. The
-//! plan.json types here are shared with `sitefleet replan`, which reads plan.json and writes
-//! replan.json in the same format plus the event and its outcome.
+//! within the deadline with [`crate::pipeline::plan`] (the planner `sitefleet run` uses) and
+//! writes `DIR/plan.json` (docs/formats.md, version 1) atomically. [`Stage`] and the plan.json
+//! helpers here are shared with `sitefleet replan` and `sitefleet export`.
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{Context, anyhow};
-use serde::{Deserialize, Serialize};
 
-use super::Failure;
-use crate::plan::{self, Cell, Instance, PlanError, replan};
+use super::run::{failure, incomplete as incomplete_within};
+use super::{Failure, progress};
+use crate::pipeline::{self, PLAN_FILE, PipelineError, PlanFile, PlanSettings};
+use crate::plan::{self, Cell, Instance, PlanError};
 use crate::site::{self, Fleet, SiteGrid, Trip};
 
-/// The `format` of plan.json and replan.json.
-pub(super) const PLAN_FORMAT: &str = "sitefleet-plan";
-/// The `version` of plan.json and replan.json this code writes and reads.
-pub(super) const PLAN_VERSION: u32 = 1;
+/// plan.json and replan.json, as `sitefleet replan` names them.
+pub(super) type PlanDoc = PlanFile;
 
 /// Arguments of `sitefleet plan`.
 #[derive(Debug, clap::Args)]
@@ -31,6 +30,30 @@ pub struct Args {
     /// Seconds the planner may take; past it the command ends with exit code 1.
     #[arg(long, value_name = "SEC", default_value_t = 5.0)]
     pub deadline: f64,
+    /// Bounded-suboptimal planning: sum of costs at most W × the lower bound (default: the
+    /// real-time planner, as `sitefleet run`).
+    #[arg(long, value_name = "W")]
+    pub suboptimality: Option<f64>,
+    /// The model the grid came from, recorded in plan.json for `sitefleet export`.
+    #[arg(long, value_name = "FILE")]
+    pub ifc: Option<PathBuf>,
+    /// Print plan.json's summary fields as one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What `sitefleet plan --json` prints.
+#[derive(Debug, serde::Serialize)]
+struct PlanSummary<'a> {
+    plan: &'a Path,
+    machines: usize,
+    held_back: Vec<&'a str>,
+    sum_of_costs: f64,
+    lower_bound: f64,
+    makespan_steps: usize,
+    solver: &'a str,
+    optimal: bool,
+    planning_s: f64,
 }
 
 /// Runs `sitefleet plan`.
@@ -41,36 +64,52 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| args.dir.join("fleet.toml"));
     let stage = Stage::load(&args.dir, &fleet_path)?;
-    let started = Instant::now();
-    let plan = replan::plan_within_deadline(&stage.instance, deadline).map_err(|error| {
-        incomplete(
-            error,
-            &format!(
-                "no complete plan for {} machines within {} s",
-                stage.instance.n_agents(),
-                args.deadline
-            ),
-        )
-    })?;
-    let planning_s = started.elapsed().as_secs_f64();
-    let doc = PlanDoc {
-        solver: solver_name(&plan),
-        optimal: plan.is_optimal,
-        lower_bound: plan.lower_bound,
-        planning_s,
-        ..stage.document(&plan.paths, &fleet_path)
+    let spinner = progress::stage("planning");
+    let settings = PlanSettings {
+        deadline,
+        suboptimality: args.suboptimality,
     };
-    let out = args.dir.join("plan.json");
-    write_json(&out, &doc)?;
-    println!(
-        "{}: {} machines planned; sum of costs {:.1}, makespan {} steps, {} in {:.3} s",
-        out.display(),
-        doc.machines.len(),
-        doc.sum_of_costs as f64 / f64::from(doc.cost_scale),
-        doc.makespan,
-        doc.solver,
-        planning_s
+    let planned = pipeline::plan(&stage.instance, &settings)
+        .map_err(|e| incomplete_within(e.into(), stage.instance.n_agents(), args.deadline))?;
+    drop(spinner);
+    let mut doc = PlanFile::planned(
+        &stage.grid,
+        &stage.fleet,
+        &stage.trips,
+        &stage.instance,
+        &planned,
     );
+    doc.model = args.ifc.as_ref().map(|p| p.display().to_string());
+    let out = args.dir.join(PLAN_FILE);
+    write_json(&out, &doc)?;
+    let scale = f64::from(doc.cost_scale);
+    if args.json {
+        let summary = PlanSummary {
+            plan: &out,
+            machines: doc.machines.len(),
+            held_back: doc.held_back.iter().map(|h| h.machine.as_str()).collect(),
+            sum_of_costs: doc.sum_of_costs as f64 / scale,
+            lower_bound: doc.lower_bound as f64 / scale,
+            makespan_steps: doc.makespan,
+            solver: &doc.solver,
+            optimal: doc.optimal,
+            planning_s: doc.planning_s,
+        };
+        progress::print_json(&summary).map_err(Failure::internal)?;
+    }
+    progress::say(
+        args.json,
+        format_args!(
+            "{}: {} machines planned; sum of costs {:.1}, makespan {} steps, {} in {:.3} s",
+            out.display(),
+            doc.machines.len(),
+            doc.sum_of_costs as f64 / scale,
+            doc.makespan,
+            doc.solver,
+            doc.planning_s
+        ),
+    );
+    super::run::held_back(args.json, &doc);
     Ok(())
 }
 
@@ -84,7 +123,7 @@ pub(super) fn deadline(seconds: f64) -> Result<Duration, Failure> {
     Ok(Duration::from_secs_f64(seconds))
 }
 
-/// A planning failure as exit 1 (halted or infeasible: the plan is incomplete) or 2.
+/// A replanning failure as exit 1 (halted or infeasible: the plan is incomplete) or 2.
 pub(super) fn incomplete(error: PlanError, context: &str) -> Failure {
     match error {
         error @ (PlanError::Halted { .. } | PlanError::Infeasible) => Failure {
@@ -97,12 +136,7 @@ pub(super) fn incomplete(error: PlanError, context: &str) -> Failure {
 
 /// How a plan was found, for the outputs.
 pub(super) fn solver_name(plan: &plan::Plan) -> String {
-    if plan.is_optimal {
-        "CBS, optimal".into()
-    } else {
-        let bound = plan.soc as f64 / plan.lower_bound.max(1) as f64;
-        format!("focal CBS, within {bound:.3} x the lower bound")
-    }
+    pipeline::solver_name(plan.is_optimal, plan.soc, plan.lower_bound)
 }
 
 /// The inputs every planning stage shares: the grid, the fleet, its trips and the instance.
@@ -124,7 +158,7 @@ impl Stage {
                 dir.display()
             )));
         }
-        super::run::fleet_file(Some(fleet_path), dir).map_err(Failure::bad_input)?;
+        pipeline::fleet_file(Some(fleet_path), dir).map_err(failure)?;
         let grid = site::load_grid_json(&grid_path).map_err(Failure::bad_input)?;
         let fleet = Fleet::load(fleet_path).map_err(Failure::bad_input)?;
         let trips = fleet.resolve(&grid).map_err(Failure::bad_input)?;
@@ -139,137 +173,22 @@ impl Stage {
         })
     }
 
-    /// The document for `paths` (one per trip): machines, costs and makespan; the solver fields
-    /// are the caller's to fill.
+    /// The document for `paths` (one per trip) planned for the fleet at `fleet_path`: machines,
+    /// costs and makespan; the solver fields are the caller's to fill.
     pub(super) fn document(&self, paths: &[Vec<Cell>], fleet_path: &Path) -> PlanDoc {
-        let machines: Vec<MachineDoc> = self
-            .trips
-            .iter()
-            .zip(paths)
-            .enumerate()
-            .map(|(i, (trip, path))| {
-                let machine = &self.fleet.machines[trip.machine];
-                MachineDoc {
-                    id: machine.id.clone(),
-                    kind: machine.kind.clone(),
-                    priority: machine.priority,
-                    from: self.grid.points[trip.from_point].name.clone(),
-                    to: self.grid.points[trip.to_point].name.clone(),
-                    start: trip.start,
-                    goal: trip.goal,
-                    cost: path_cost(&self.instance, i, path),
-                    arrival: path.len().saturating_sub(1),
-                    cells: path.iter().map(|c| [c.x, c.y]).collect(),
-                    status: None,
-                }
-            })
-            .collect();
-        PlanDoc {
-            format: PLAN_FORMAT.into(),
-            version: PLAN_VERSION,
-            fleet: fleet_path.display().to_string(),
-            cost_scale: self.grid.cost_scale,
-            solver: String::new(),
-            optimal: false,
-            sum_of_costs: machines.iter().map(|m| m.cost).sum(),
-            lower_bound: 0,
-            makespan: machines.iter().map(|m| m.arrival).max().unwrap_or(0),
-            planning_s: 0.0,
-            machines,
-            event: None,
-            outcome: None,
-        }
+        let mut doc = PlanFile::new(&self.grid, &self.fleet, &self.trips, &self.instance, paths);
+        doc.fleet = fleet_path.display().to_string();
+        doc
     }
-}
-
-/// Agent `agent`'s cost along `path`: its priority × the cost of every cell entered or stayed
-/// in after time 0 (a path that does not reach the goal costs what it has driven so far).
-pub(super) fn path_cost(instance: &Instance, agent: usize, path: &[Cell]) -> u64 {
-    let grid = instance.grid();
-    let priority = u64::from(instance.agents()[agent].priority);
-    path.iter()
-        .skip(1)
-        .filter_map(|&c| grid.id(c).and_then(|id| grid.cost(id)))
-        .map(|cost| priority * u64::from(cost))
-        .sum()
 }
 
 /// Writes `doc` as pretty JSON to `path`, atomically.
 pub(super) fn write_json(path: &Path, doc: &PlanDoc) -> Result<(), Failure> {
-    let text = serde_json::to_string_pretty(doc)
-        .context("cannot serialise the plan")
-        .map_err(Failure::internal)?;
-    site::write_atomic(path, text.as_bytes()).map_err(Failure::internal)
+    site::write_atomic(path, doc.to_json().as_bytes()).map_err(Failure::internal)
 }
 
-/// plan.json and replan.json (docs/formats.md).
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(super) struct PlanDoc {
-    pub(super) format: String,
-    pub(super) version: u32,
-    /// The fleet file planned.
-    pub(super) fleet: String,
-    pub(super) cost_scale: u32,
-    pub(super) solver: String,
-    pub(super) optimal: bool,
-    /// In step-cost units: divide by `cost_scale` for the grid's cost.
-    pub(super) sum_of_costs: u64,
-    pub(super) lower_bound: u64,
-    pub(super) makespan: usize,
-    pub(super) planning_s: f64,
-    pub(super) machines: Vec<MachineDoc>,
-    /// replan.json only: what happened.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub(super) event: Option<serde_json::Value>,
-    /// replan.json only: how the fleet goes on.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub(super) outcome: Option<serde_json::Value>,
-}
-
-/// One machine of plan.json.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(super) struct MachineDoc {
-    pub(super) id: String,
-    pub(super) kind: String,
-    pub(super) priority: u32,
-    pub(super) from: String,
-    pub(super) to: String,
-    pub(super) start: [u32; 2],
-    pub(super) goal: [u32; 2],
-    pub(super) cost: u64,
-    pub(super) arrival: usize,
-    /// `cells[t]` = `[column, row]` at time step `t`, up to the final arrival.
-    pub(super) cells: Vec<[u32; 2]>,
-    /// replan.json only: `planned`, `rerouted`, `midway`, `held`, `broken_down`, `waiting_for_human`,
-    /// `arrived`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub(super) status: Option<String>,
-}
-
-impl PlanDoc {
-    /// Reads a plan.json (or replan.json) and checks its format and version.
-    pub(super) fn load(path: &Path) -> Result<PlanDoc, Failure> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| {
-                format!(
-                    "cannot read {} (run `sitefleet plan` first)",
-                    path.display()
-                )
-            })
-            .map_err(Failure::bad_input)?;
-        let doc: PlanDoc = serde_json::from_str(&text)
-            .with_context(|| format!("{} is not a plan.json", path.display()))
-            .map_err(Failure::bad_input)?;
-        if doc.format != PLAN_FORMAT || doc.version != PLAN_VERSION {
-            return Err(Failure::bad_input(anyhow!(
-                "{}: format {:?} version {}, expected {PLAN_FORMAT:?} version {PLAN_VERSION}",
-                path.display(),
-                doc.format,
-                doc.version
-            )));
-        }
-        Ok(doc)
+impl From<PipelineError> for Failure {
+    fn from(error: PipelineError) -> Failure {
+        failure(error)
     }
 }

@@ -54,6 +54,17 @@ pub fn say(json: bool, line: impl std::fmt::Display) {
     }
 }
 
+/// `println!` unless quiet: a subcommand's human result lines. JSON objects use `println!` (or
+/// [`print_json`]), so `-q --json` still prints them.
+macro_rules! sayln {
+    ($($arg:tt)*) => {
+        if $crate::cli::progress::verbosity() >= $crate::cli::progress::Verbosity::Normal {
+            println!($($arg)*);
+        }
+    };
+}
+pub(crate) use sayln;
+
 /// Prints a detail line on stderr with `-v` only (stderr, so `--json` output stays one object).
 pub fn detail(line: impl std::fmt::Display) {
     if verbosity() >= Verbosity::Verbose {

@@ -91,6 +91,9 @@ pub struct MachineView {
 /// Conflict counts per cell and per machine.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ConflictView {
+    /// Which search the counts come from, in a sentence (shown above the heat map; may be empty).
+    #[serde(default)]
+    pub source: String,
     /// The cells where at least one conflict was found (others count zero).
     pub cells: Vec<CellConflicts>,
     /// The conflicts each machine took part in.

@@ -451,6 +451,7 @@
   });
 
   // ---- conflicts -------------------------------------------------------------------------
+  $('conflict-source').textContent = data.conflicts.source || '';
   function conflictTotal(counts, phase, type) {
     var keys = CONFLICT_KEYS.filter(function (key) {
       return (phase === 'all' || key.indexOf(phase) === 0) && (type === 'all' || key.slice(-type.length) === type);

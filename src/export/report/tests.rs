@@ -42,6 +42,7 @@ fn small() -> ReportData {
         ],
         project_start: "2027-03-01T07:00:00".into(),
         conflicts: ConflictView {
+            source: "a test search".into(),
             cells: vec![CellConflicts {
                 cell: [2, 1],
                 counts: ConflictCounts {
