@@ -131,6 +131,7 @@ fn report() -> ReportData {
         machines,
         project_start: "2027-03-01T07:00:00".into(),
         conflicts: ConflictView {
+            source: "Counted in the test's own search.".into(),
             cells: vec![
                 CellConflicts {
                     cell: [6, 4],
@@ -419,6 +420,10 @@ fn the_rest_of_the_page_is_drawn() {
         dom.contains("Gate west") && dom.contains("Store east"),
         "points labelled"
     );
+    assert!(
+        dom.contains("Counted in the test's own search."),
+        "the heat map says which search it counts"
+    );
 }
 
 /// The heat map's counts, in data order, after the link picked `phase` and `kind`.
@@ -606,4 +611,107 @@ fn a_machine_named_in_the_link_is_focused() {
     // The two other machines' path and marker groups are faded.
     assert_eq!(tags_with(&dom, "g", "opacity=\"0.18\"").len(), 4);
     assert_eq!(tags_with(&dom, "g", "opacity=\"1\"").len(), 2);
+}
+
+/// The report `sitefleet run` writes for the default sample, with the plan.json it drew from.
+fn pipeline_report() -> (tempfile::TempDir, serde_json::Value, serde_json::Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let output = assert_cmd::Command::cargo_bin("sitefleet")
+        .unwrap()
+        .args(["-q", "run", "--deadline", "1", "--out"])
+        .arg(dir.path())
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let read = |name: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.path().join(name)).unwrap()).unwrap()
+    };
+    let (plan, grid) = (read("plan.json"), read("grid.json"));
+    (dir, plan, grid)
+}
+
+/// The JSON the page carries in its data element.
+fn page_data(page: &Path) -> serde_json::Value {
+    let html = std::fs::read_to_string(page).unwrap();
+    let start = html.find(r#"id="report-data">"#).unwrap() + r#"id="report-data">"#.len();
+    let end = start + html[start..].find("</script>").unwrap();
+    serde_json::from_str(&html[start..end]).unwrap()
+}
+
+#[test]
+fn the_pipelines_report_draws_every_machine_where_plan_json_puts_it() {
+    let Some(chromium) = chromium() else { return };
+    let (dir, plan, grid) = pipeline_report();
+    let page = dir.path().join("report.html");
+    let height = grid["height"].as_u64().unwrap() as f64;
+    let machines = plan["machines"].as_array().unwrap();
+    let makespan = plan["makespan"].as_u64().unwrap() as usize;
+    let steps: Vec<f64> = page_data(&page)["machines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["step_seconds"].as_f64().unwrap())
+        .collect();
+    for t in [0, 1, makespan / 2, makespan] {
+        let dom = dump_dom(&chromium, &page, &format!("t={t}"));
+        let markers = tags_with(&dom, "circle", "machine-marker");
+        assert_eq!(markers.len(), machines.len(), "one marker per machine");
+        for machine in machines {
+            let id = machine["id"].as_str().unwrap();
+            let cells = machine["cells"].as_array().unwrap();
+            let planned = &cells[t.min(cells.len() - 1)];
+            let (x, y) = (planned[0].as_u64().unwrap(), planned[1].as_u64().unwrap());
+            let marker = markers
+                .iter()
+                .find(|m| attr(m, "data-machine") == id)
+                .unwrap_or_else(|| panic!("no marker for {id}"));
+            assert_eq!(
+                [attr(marker, "data-cell-x"), attr(marker, "data-cell-y")],
+                [x.to_string(), y.to_string()],
+                "{id} at step {t}"
+            );
+            let cy: f64 = attr(marker, "cy").parse().unwrap();
+            assert_eq!(cy, height - 1.0 - y as f64 + 0.5, "{id} drawn in row {y}");
+        }
+        // The 4D clock: the project start plus t steps of the slowest machine.
+        let latest = steps.iter().map(|s| t as f64 * s).fold(0.0, f64::max);
+        let seconds = ((latest * 1000.0).round() as u64 / 1000) + 7 * 3600;
+        let expected = format!(
+            "2027-03-01 {:02}:{:02}:{:02}",
+            seconds / 3600,
+            seconds / 60 % 60,
+            seconds % 60
+        );
+        let timeline = &tags_with(&dom, "div", "id=\"timeline\"")[0];
+        assert_eq!(attr(timeline, "data-clock"), expected, "clock at step {t}");
+    }
+}
+
+#[test]
+fn the_pipelines_report_links_each_suggestion_to_a_topic_of_the_bcf() {
+    let (dir, _, _) = pipeline_report();
+    let data = page_data(&dir.path().join("report.html"));
+    let archive =
+        zip::ZipArchive::new(std::fs::File::open(dir.path().join("suggestions.bcfzip")).unwrap())
+            .unwrap();
+    let topics: std::collections::BTreeSet<String> = archive
+        .file_names()
+        .filter_map(|n| Some(n.ok()?.strip_suffix("/markup.bcf")?.to_string()))
+        .collect();
+    let suggestions = data["suggestions"].as_array().unwrap();
+    assert!(!suggestions.is_empty(), "the default sample gets advice");
+    // The summary topic plus one per suggestion.
+    assert_eq!(topics.len(), suggestions.len() + 1);
+    for s in suggestions {
+        let guid = s["bcf_topic_guid"].as_str().unwrap();
+        assert!(
+            topics.contains(guid),
+            "{guid} is not a topic of the archive"
+        );
+    }
 }
