@@ -36,7 +36,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     } else {
         summary_text(&model, seconds)
     };
-    print!("{out}");
+    if args.json || super::progress::verbosity() >= super::progress::Verbosity::Normal {
+        print!("{out}");
+    }
     Ok(())
 }
 

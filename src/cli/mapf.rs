@@ -85,7 +85,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 });
                 println!("{report}");
             } else {
-                println!(
+                super::progress::sayln!(
                     "solved {} agents: soc {} (lower bound {}, {}), makespan {}, {:.3} s, {} CT nodes expanded",
                     instance.n_agents(),
                     plan.soc,
@@ -168,7 +168,7 @@ fn run_realtime(args: &Args, deadline: Duration) -> Result<(), Failure> {
         });
         println!("{report}");
     } else {
-        println!(
+        super::progress::sayln!(
             "{} {} agents within {:.3} s: soc {} (lower bound {}), makespan {}, first plan after {:.3} s (soc {}), {} held back",
             if answer.complete {
                 "planned"
@@ -186,7 +186,7 @@ fn run_realtime(args: &Args, deadline: Duration) -> Result<(), Failure> {
         );
         for (agent, outcome) in instance.agents().iter().zip(&answer.outcomes) {
             if outcome.outcome != realtime::Outcome::Planned {
-                println!("  {}: {}", agent.name, outcome.reason);
+                super::progress::sayln!("  {}: {}", agent.name, outcome.reason);
             }
         }
     }

@@ -81,8 +81,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let out = args.dir.join("replan.json");
     write_json(&out, &doc)?;
 
-    println!("{}", summary(&replanned, &names, &args.event));
-    println!(
+    super::progress::sayln!("{}", summary(&replanned, &names, &args.event));
+    super::progress::sayln!(
         "sum of costs {:.1} (was {:.1}), makespan {} steps (was {}); {} in {:.3} s",
         doc.sum_of_costs as f64 / f64::from(doc.cost_scale),
         old.sum_of_costs as f64 / f64::from(old.cost_scale),
@@ -91,7 +91,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         doc.solver,
         replanned.runtime_s
     );
-    println!("wrote {}", out.display());
+    super::progress::sayln!("wrote {}", out.display());
     Ok(())
 }
 

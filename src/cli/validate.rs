@@ -38,7 +38,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         });
         println!("{report}");
     } else {
-        println!(
+        super::progress::sayln!(
             "valid: {} agents, soc {}, makespan {}",
             paths.len(),
             cost.soc,
