@@ -353,12 +353,12 @@ fn the_stages_one_by_one_give_what_run_gives() {
     let planner = ["--suboptimality", "1.5", "--deadline", "60"];
     let mut args = vec!["-q", "run", model, "--fleet", fleet, "--out", run];
     args.extend(planner);
-    ok(sitefleet(&args));
-    ok(sitefleet(&["-q", "import", model, "--out", stages]));
+    let mut printed = ok(sitefleet(&args));
+    printed += &ok(sitefleet(&["-q", "import", model, "--out", stages]));
     let mut args = vec!["-q", "plan", stages, "--fleet", fleet, "--ifc", model];
     args.extend(planner);
-    ok(sitefleet(&args));
-    ok(sitefleet(&[
+    printed += &ok(sitefleet(&args));
+    printed += &ok(sitefleet(&[
         "-q",
         "advise",
         model,
@@ -369,7 +369,16 @@ fn the_stages_one_by_one_give_what_run_gives() {
         "--suboptimality",
         "1.5",
     ]));
-    ok(sitefleet(&["-q", "export", stages]));
+    printed += &ok(sitefleet(&["-q", "export", stages]));
+    assert_eq!(printed, "", "-q prints nothing on success");
+    // -v reports each stage's time on stderr; stdout keeps the one summary line.
+    let verbose = sitefleet(&["-v", "export", stages]);
+    let stderr = String::from_utf8_lossy(&verbose.stderr).into_owned();
+    assert!(
+        stderr.contains("reading the model: ") && stderr.contains("writing the exports: "),
+        "{stderr}"
+    );
+    assert_eq!(ok(verbose).lines().count(), 1);
 
     let read = |dir: &str, file: &str| std::fs::read(Path::new(dir).join(file)).unwrap();
     // Files without a wall-clock time in them are the same bytes.
