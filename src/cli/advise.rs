@@ -10,9 +10,8 @@ use anyhow::{Context, anyhow};
 
 use super::Failure;
 use crate::advise::{self, AdviseError, Settings};
-use crate::ifc::Model;
 use crate::plan::Options;
-use crate::site::{Fleet, ImportOptions, Rules, SiteGrid};
+use crate::site::{Fleet, Rules};
 
 /// Arguments of `sitefleet advise`.
 #[derive(Debug, clap::Args)]
@@ -57,14 +56,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         Some(path) => Rules::load(path).map_err(Failure::bad_input)?,
         None => Rules::builtin(),
     };
-    let model = Model::open(&model_path).map_err(Failure::bad_input)?;
-    let options = ImportOptions {
-        cell_size: args.cell_size,
-        true_north_deg: None,
-    };
-    let grid = SiteGrid::build(model.products(), &rules, &options)
-        .with_context(|| format!("cannot build the site grid of {}", model_path.display()))
-        .map_err(Failure::bad_input)?;
+    let grid = crate::pipeline::import(&model_path, &rules, args.cell_size)?.grid;
     let fleet = Fleet::load(&fleet_path).map_err(Failure::bad_input)?;
     let trips = fleet.resolve(&grid).map_err(Failure::bad_input)?;
     let mut solver = Options::default();
@@ -77,6 +69,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         max_hotspots: args.hotspots,
         ..Settings::default()
     };
+    let spinner = super::progress::stage("advising (re-planning each candidate change)");
     let advice = advise::advise_site(&grid, &fleet, &trips, &settings).map_err(|e| match e {
         e @ AdviseError::Unsolved { .. } => Failure {
             code: 1,
@@ -84,6 +77,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         },
         e => Failure::bad_input(e),
     })?;
+    drop(spinner);
 
     let out = args.out.clone().unwrap_or_else(|| {
         if args.input.is_dir() {

@@ -26,7 +26,9 @@ pub struct Args {
 /// Runs `sitefleet inspect`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     let started = std::time::Instant::now();
+    let spinner = super::progress::stage("reading the model");
     let model = Model::open(&args.file).map_err(Failure::bad_input)?;
+    drop(spinner);
     let seconds = started.elapsed().as_secs_f64();
     let out = if args.json {
         let mut text = serde_json::to_string_pretty(&summary_json(&model, seconds))

@@ -45,6 +45,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let stage = Stage::load(&args.dir, &fleet_path)?;
     let paths = old_paths(&old, &stage.instance)?;
     let event = parse_event(&args.event, &stage.instance).map_err(Failure::bad_input)?;
+    let spinner = super::progress::stage("replanning");
     let replanned =
         replan::replan(&stage.instance, &paths, &event, deadline).map_err(|error| match error {
             ReplanError::Plan(error) => incomplete(
@@ -56,6 +57,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             ),
             error => Failure::bad_input(anyhow!(error).context(format!("--event {}", args.event))),
         })?;
+    drop(spinner);
 
     let names: Vec<&str> = stage
         .instance

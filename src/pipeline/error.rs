@@ -25,6 +25,14 @@ pub enum PipelineError {
     /// The site cannot be planned within the advisor's budget.
     #[error(transparent)]
     Advise(#[from] AdviseError),
+    /// The model's site grid cannot be built (nothing to rasterise, too many cells…).
+    #[error("cannot build the site grid of {}: {source}", path.display())]
+    Grid {
+        /// The model.
+        path: PathBuf,
+        /// Why.
+        source: SiteError,
+    },
     /// The grid files cannot be written (an internal error).
     #[error("cannot write the grid files: {0}")]
     SiteOutput(#[source] SiteError),

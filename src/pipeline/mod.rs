@@ -60,7 +60,7 @@ pub struct Imported {
 /// (default: the rules file's). The grid's north comes from the model's IfcMapConversion.
 ///
 /// # Errors
-/// [`PipelineError::Ifc`] when the model cannot be read, [`PipelineError::Site`] when no grid
+/// [`PipelineError::Ifc`] when the model cannot be read, [`PipelineError::Grid`] when no grid
 /// can be built.
 pub fn import(
     model_path: &Path,
@@ -77,7 +77,12 @@ pub fn import(
             .and_then(|g| g.map_conversion.as_ref())
             .map(|m| -m.rotation.to_degrees()),
     };
-    let grid = SiteGrid::build(model.products(), rules, &options)?;
+    let grid = SiteGrid::build(model.products(), rules, &options).map_err(|source| {
+        PipelineError::Grid {
+            path: model_path.to_path_buf(),
+            source,
+        }
+    })?;
     let warnings = model
         .warnings()
         .iter()
