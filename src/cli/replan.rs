@@ -136,6 +136,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .collect();
     let instance = Instance::new(stage.instance.grid().clone(), agents)
         .map_err(|e| Failure::bad_input(anyhow!(e).context(format!("{}", input.display()))))?;
+    let spinner = super::progress::stage("replanning");
     let replanned = replan::replan_closed(&instance, &paths, &earlier.closed, &event, deadline)
         .map_err(|error| match error {
             ReplanError::Plan(error) => incomplete(
@@ -147,6 +148,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             ),
             error => Failure::bad_input(anyhow!(error).context(format!("--event {}", args.event))),
         })?;
+    drop(spinner);
 
     let names: Vec<&str> = stage
         .instance
@@ -181,8 +183,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     doc.outcome = Some(outcome_json(&replanned, &names));
     write_json(&out, &doc)?;
 
-    println!("{}", summary(&replanned, &names, &args.event));
-    println!(
+    super::progress::sayln!("{}", summary(&replanned, &names, &args.event));
+    super::progress::sayln!(
         "sum of costs {:.1} (was {:.1}), makespan {} steps (was {}); {} in {:.3} s",
         doc.sum_of_costs as f64 / f64::from(doc.cost_scale),
         old.sum_of_costs as f64 / f64::from(old.cost_scale),
@@ -191,7 +193,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         doc.solver,
         replanned.runtime_s
     );
-    println!("wrote {}", out.display());
+    super::progress::sayln!("wrote {}", out.display());
     Ok(())
 }
 
