@@ -225,3 +225,28 @@ fn an_agent_may_leave_its_goal_to_make_way() {
         );
     }
 }
+
+#[test]
+fn a_search_past_its_memory_limit_halts_cleanly() {
+    // The pocket swap needs a few CT nodes; a limit below one node's size stops the search at
+    // once with a sound lower bound, and a generous one lets it finish.
+    let grid = Grid::from_ascii("#.##\n....").unwrap();
+    let agents = vec![
+        Agent::new("a0", c(0, 1), c(3, 1)),
+        Agent::new("a1", c(3, 1), c(0, 1)),
+    ];
+    let instance = Instance::new(grid, agents).unwrap();
+    let tight = Options {
+        memory_limit: 1,
+        ..Options::plain()
+    };
+    match plan::solve(&instance, &tight) {
+        Err(PlanError::Halted { lower_bound, .. }) => assert!(lower_bound <= 8),
+        other => panic!("expected a halt, got {other:?}"),
+    }
+    let roomy = Options {
+        memory_limit: 1 << 20,
+        ..Options::plain()
+    };
+    assert_eq!(plan::solve(&instance, &roomy).unwrap().soc, 8);
+}

@@ -54,7 +54,7 @@ pub use constraints::Constraint;
 pub use error::PlanError;
 pub use grid::{Cell, CellId, Grid};
 pub use instance::{Agent, Instance};
-pub use options::{Halt, HighLevelHeuristic, InitialPaths, Options};
+pub use options::{DEFAULT_MEMORY_LIMIT, Halt, HighLevelHeuristic, InitialPaths, Options};
 pub use site::site_instance;
 pub use solution::{CellConflicts, ConflictTally, Plan, Stats};
 pub use validate::{Cost, ValidationError, validate};

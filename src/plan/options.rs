@@ -79,7 +79,15 @@ pub struct Options {
     pub corridor_reasoning: bool,
     /// How the root finds the first paths (agents with base constraints always use the table).
     pub initial_paths: InitialPaths,
+    /// Bytes the constraint tree and its MDD cache may hold (estimated) before the search halts
+    /// with [`crate::plan::PlanError::Halted`], so a long search fails cleanly instead of
+    /// exhausting the machine's memory. Default [`DEFAULT_MEMORY_LIMIT`].
+    pub memory_limit: usize,
 }
+
+/// The default [`Options::memory_limit`]: 4 GiB, a sixth of this project's reference machine
+/// (24 GiB), leaving room for the distance tables and a second search.
+pub const DEFAULT_MEMORY_LIMIT: usize = 4 << 30;
 
 impl Default for Options {
     fn default() -> Options {
@@ -94,6 +102,7 @@ impl Default for Options {
             rectangle_reasoning: true,
             corridor_reasoning: true,
             initial_paths: InitialPaths::Table,
+            memory_limit: DEFAULT_MEMORY_LIMIT,
         }
     }
 }
@@ -112,6 +121,7 @@ impl Options {
             rectangle_reasoning: false,
             corridor_reasoning: false,
             initial_paths: InitialPaths::Table,
+            memory_limit: DEFAULT_MEMORY_LIMIT,
         }
     }
 

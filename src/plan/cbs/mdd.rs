@@ -41,6 +41,17 @@ pub(crate) struct Mdd {
 }
 
 impl Mdd {
+    /// Bytes it holds, for the search's memory estimate.
+    pub(crate) fn bytes(&self) -> usize {
+        size_of::<Mdd>()
+            + self.levels.capacity() * size_of::<Vec<State>>()
+            + self
+                .levels
+                .iter()
+                .map(|l| l.capacity() * size_of::<State>())
+                .sum::<usize>()
+    }
+
     /// Builds the MDD of `agent` under `table`, whose optimal cost is `cost`.
     pub(crate) fn build(
         instance: &Instance,

@@ -58,6 +58,27 @@ impl Node {
     fn f(&self) -> u64 {
         self.lb + self.h
     }
+
+    /// What the node holds on the heap and in the arena, with its open-list entries.
+    fn bytes(&self) -> usize {
+        const OPEN_ENTRIES: usize = 2 * 48;
+        size_of::<Node>()
+            + OPEN_ENTRIES
+            + self.added.capacity() * size_of::<(usize, Constraint)>()
+            + self.paths.capacity() * size_of::<(usize, Rc<Path>, u64)>()
+            + self
+                .paths
+                .iter()
+                .map(|(_, p, _)| {
+                    size_of::<Path>() + p.cells.capacity() * size_of::<super::CellId>()
+                })
+                .sum::<usize>()
+            + conflict_bytes(&self.conflicts)
+    }
+}
+
+fn conflict_bytes(conflicts: &Vec<Conflict>) -> usize {
+    conflicts.capacity() * size_of::<Conflict>()
 }
 
 /// A node's full state, rebuilt from the arena.
@@ -90,6 +111,9 @@ pub(crate) struct Cbs<'a> {
     mdds: FxMap<(usize, NodeId), Rc<Mdd>>,
     pair_weights: FxMap<(usize, NodeId, usize, NodeId), Option<u64>>,
     corridor_times: CorridorTimes,
+    /// Bytes held by the CT nodes and the MDD cache, estimated as they are stored; the search
+    /// halts past `options.memory_limit` instead of exhausting the machine.
+    memory: usize,
     pub(crate) stats: Stats,
 }
 
@@ -127,6 +151,7 @@ impl<'a> Cbs<'a> {
             mdds: FxMap::default(),
             pair_weights: FxMap::default(),
             corridor_times: CorridorTimes::default(),
+            memory: 0,
             stats,
         }
     }
@@ -152,6 +177,7 @@ impl<'a> Cbs<'a> {
             let (agents, instance) = (&self.agents, self.instance);
             record(&mut self.stats.initial_conflicts, c, agents, instance);
         }
+        self.memory += root.bytes();
         self.nodes.push(root);
         self.stats.nodes_generated = 1;
         self.push(0);
@@ -162,7 +188,9 @@ impl<'a> Cbs<'a> {
 
     fn search(&mut self) -> Result<Outcome, PlanError> {
         loop {
-            if self.options.halt.reached(self.stats.nodes_expanded) {
+            if self.options.halt.reached(self.stats.nodes_expanded)
+                || self.memory > self.options.memory_limit
+            {
                 return Err(PlanError::Halted {
                     lower_bound: self.lower_bound(),
                     runtime_s: 0.0,
@@ -428,6 +456,7 @@ impl<'a> Cbs<'a> {
             state.paths[local].cost,
         ));
         self.stats.mdds_built += 1;
+        self.memory += mdd.bytes();
         self.mdds.insert(key, Rc::clone(&mdd));
         mdd
     }
@@ -653,9 +682,11 @@ impl<'a> Cbs<'a> {
                 let (agent, path, _) = child.paths[0].clone();
                 let old = &state.paths[agent];
                 let node = &mut self.nodes[id as usize];
+                let before = node.bytes();
                 node.cost = node.cost - old.cost + path.cost;
                 node.paths.push((agent, path, state.lbs[agent]));
                 node.conflicts = child.conflicts;
+                self.memory = (self.memory + node.bytes()).saturating_sub(before);
                 self.stats.bypasses += 1;
                 self.push(id);
                 return;
@@ -666,12 +697,14 @@ impl<'a> Cbs<'a> {
             // Path-max: a child's subtree lies inside its parent's, so the parent's f bounds it.
             child.h = parent_f.saturating_sub(child.lb);
             let child_id = self.nodes.len() as NodeId;
+            self.memory += child.bytes();
             self.nodes.push(child);
             self.stats.nodes_generated += 1;
             self.push(child_id);
         }
         // The node's conflicts are copied into its children; keep the memory small.
-        self.nodes[id as usize].conflicts = Vec::new();
+        let freed = std::mem::take(&mut self.nodes[id as usize].conflicts);
+        self.memory = self.memory.saturating_sub(conflict_bytes(&freed));
     }
 
     /// The child of `id` that adds `added`; `None` when a replanned agent has no path.
