@@ -491,3 +491,23 @@ fn a_goal_walled_off_exits_2_naming_the_line() {
         "{stderr}"
     );
 }
+
+#[test]
+fn an_output_that_cannot_be_written_exits_3() {
+    let dir = tempfile::tempdir().unwrap();
+    // The output "directory" is a file, so not one output can be written there.
+    let out = dir.path().join("taken");
+    std::fs::write(&out, "not a directory").unwrap();
+    let output = sitefleet(&["run", "--deadline", "1", "--out", out.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(3), "{stderr}");
+    assert!(
+        stderr.contains("taken"),
+        "the message names the output: {stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        "not a directory",
+        "nothing was overwritten"
+    );
+}

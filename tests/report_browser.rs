@@ -690,6 +690,26 @@ fn the_pipelines_report_draws_every_machine_where_plan_json_puts_it() {
         let timeline = &tags_with(&dom, "div", "id=\"timeline\"")[0];
         assert_eq!(attr(timeline, "data-clock"), expected, "clock at step {t}");
     }
+    // The pipeline's page as a picture beside the hand-made one's (see the screenshot test).
+    let artifacts = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .parent()
+        .unwrap()
+        .join("report-artifacts");
+    std::fs::create_dir_all(&artifacts).unwrap();
+    let shot = artifacts.join("report-open_site.png");
+    let _ = std::fs::remove_file(&shot);
+    let url = format!("file://{}#t={}", page.display(), makespan / 2);
+    let screenshot = format!("--screenshot={}", shot.display());
+    run_chromium(
+        &chromium,
+        &url,
+        &[&screenshot, "--window-size=1400,1900", "--hide-scrollbars"],
+    );
+    let bytes = std::fs::read(&shot).expect("chromium wrote the screenshot");
+    assert!(
+        bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+        "the screenshot is a PNG"
+    );
 }
 
 #[test]
