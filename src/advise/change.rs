@@ -8,7 +8,7 @@
 //!   surroundings (the median roughness and slope of their free neighbours, where that is
 //!   lower), the paper's "road condition changed into good condition";
 //! - [`Change::OpenObstacle`]: clear blocked cells beside the hotspot, only where every product
-//!   blocking them was mapped by a rule for movable site facilities ([`MOVABLE_RULES`]:
+//!   blocking them was mapped by a rule marked `movable = true` (in the built-in rules:
 //!   containers, huts, stockpiles, scaffolding, formwork), never a building, pit or fence;
 //! - [`Change::MoveAccess`]: move a logistic point's access cell out of the hotspot to the
 //!   nearest free, reachable, cool cell of its zone or next to it.
@@ -21,11 +21,6 @@ use std::collections::BTreeSet;
 use serde::Serialize;
 
 use crate::site::{Blocked, Role, SiteGrid};
-
-/// Rules whose obstacles are temporary site facilities that can be moved (ids of the built-in
-/// rules file): `facility-named` maps containers, huts, offices, toilets, silos, stockpiles,
-/// spoil heaps, scaffolding and formwork.
-pub const MOVABLE_RULES: &[&str] = &["facility-named"];
 
 /// One cell's new layer values.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -272,6 +267,7 @@ pub fn candidates(
     let mut opened = Vec::new();
     let mut products: BTreeSet<String> = BTreeSet::new();
     let mut names: BTreeSet<String> = BTreeSet::new();
+    let mut rules: BTreeSet<String> = BTreeSet::new();
     for &c in &around {
         if opened.len() >= max_cells {
             break;
@@ -284,12 +280,7 @@ pub fn candidates(
             .iter()
             .filter(|m| m.role == Some(Role::Obstacle) && m.cells.contains(&c))
             .collect();
-        let movable = |m: &&crate::site::MappingRecord| {
-            m.rule
-                .as_deref()
-                .is_some_and(|r| MOVABLE_RULES.contains(&r))
-        };
-        if blockers.is_empty() || !blockers.iter().all(movable) {
+        if blockers.is_empty() || !blockers.iter().all(|m| m.movable) {
             continue;
         }
         let Some((r, s)) = surrounding_ground(grid, c, &BTreeSet::new()) else {
@@ -297,6 +288,7 @@ pub fn candidates(
         };
         for b in &blockers {
             products.insert(b.global_id.clone());
+            rules.extend(b.rule.clone());
             names.insert(if b.name.is_empty() {
                 b.class.clone()
             } else {
@@ -318,7 +310,7 @@ pub fn candidates(
             format!(
                 "{conflicts} conflicts at this spot, hemmed in by {} (a movable site facility: rule {})",
                 names.into_iter().collect::<Vec<_>>().join(", "),
-                MOVABLE_RULES.join(", ")
+                rules.into_iter().collect::<Vec<_>>().join(", ")
             ),
         ));
     }

@@ -12,7 +12,7 @@
 //!
 //! Where things live: `stats.rs` ([`ConflictStats`], the heat-map data), `measure.rs`
 //! ([`Settings`], [`measure`], [`Measurement`], [`Gain`]), `change.rs` ([`Change`],
-//! [`candidates`], [`hotspot_groups`], [`MOVABLE_RULES`]), `suggestion.rs` ([`Suggestion`] and
+//! [`candidates`], [`hotspot_groups`]), `suggestion.rs` ([`Suggestion`] and
 //! its words), `advice.rs` (the two entry points), `output.rs` (`advice.json`, `conflicts.json`).
 //!
 //! Invariants: deterministic — rankings use only CT nodes, low-level expansions, fleet cost and
@@ -46,7 +46,7 @@ mod stats;
 mod suggestion;
 
 pub use advice::{Advice, Tried, advise_fleet, advise_site};
-pub use change::{Candidate, CellEdit, Change, MOVABLE_RULES, candidates, hotspot_groups};
+pub use change::{Candidate, CellEdit, Change, candidates, hotspot_groups};
 pub use error::AdviseError;
 pub use measure::{Gain, Measurement, Settings, measure};
 pub use output::{ADVICE_JSON_VERSION, advice_json, conflicts_json};

@@ -60,6 +60,8 @@ pub struct MappingRecord {
     pub cells: Vec<[u32; 2]>,
     /// A problem worth a coordinator's look (unmapped proxy, no footprint, …).
     pub warning: Option<String>,
+    /// The matching rule says this obstacle is a movable site facility (`movable = true`).
+    pub movable: bool,
 }
 
 /// The planning grid of one site.
@@ -411,6 +413,7 @@ impl SiteGrid {
                 role,
                 cells: touched.iter().map(|&c| frame.ij(c)).collect(),
                 warning,
+                movable: rule.is_some_and(|r| r.params.movable),
             });
         }
 

@@ -235,6 +235,7 @@ pub fn read_grid_json(text: &str, path: &Path) -> Result<SiteGrid, SiteError> {
                 role: m.role,
                 cells: m.cells,
                 warning: m.warning,
+                movable: m.movable,
             })
             .collect(),
         warnings: doc.warnings,
@@ -381,6 +382,9 @@ struct MappingIn {
     role: Option<Role>,
     cells: Vec<[u32; 2]>,
     warning: Option<String>,
+    /// Absent in grid.json files written before the `movable` rule flag.
+    #[serde(default)]
+    movable: bool,
 }
 
 /// The blocked mask as a MovingAI `.map` (`.` free, `@` blocked), top row = highest y.

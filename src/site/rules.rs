@@ -215,6 +215,9 @@ pub struct RuleParams {
     pub blocks: bool,
     /// The footprint makes its cells passable whatever lies below (bridges, ramps).
     pub clears: bool,
+    /// Obstacle rules only: a temporary site facility (container, hut, stockpile) that can be
+    /// moved, so the advisor may suggest opening its cells.
+    pub movable: bool,
 }
 
 /// What a product may be matched on, besides itself: the context of the whole model.
@@ -543,6 +546,15 @@ impl Rules {
 
             let role = rr.role.into_inner();
             let surface = rr.surface.as_ref().map(known_surface).transpose()?;
+            if rr.movable && role != Role::Obstacle {
+                return Err(err(
+                    at,
+                    format!(
+                        "rule '{}': `movable` applies to obstacle rules only, this one is {role}",
+                        rr.id
+                    ),
+                ));
+            }
             if role == Role::Surface && surface.is_none() {
                 return Err(err(
                     at,
@@ -580,6 +592,7 @@ impl Rules {
                 is_unsafe: rr.is_unsafe,
                 blocks: rr.blocks,
                 clears: rr.clears,
+                movable: rr.movable,
             };
             rules.push(Rule {
                 id: rr.id,
@@ -990,6 +1003,8 @@ struct RawRule {
     blocks: bool,
     #[serde(default)]
     clears: bool,
+    #[serde(default)]
+    movable: bool,
 }
 
 #[cfg(test)]
@@ -1245,6 +1260,23 @@ property = [{ key = "Pset_A.Use", regex = "^lager" }]
             "version = 1\n[[rule]]\nid = \"a\"\nrole = \"danger\"\nclass = [\"IfcWall\"]\n",
         );
         assert_eq!(line, 2);
+        let (line, msg) = err_line(
+            "version = 1\n[[rule]]\nid = \"a\"\nrole = \"loading\"\nclass = [\"IfcSpace\"]\nmovable = true\n",
+        );
+        assert_eq!(line, 2, "{msg}");
+        assert!(msg.contains("movable"), "{msg}");
+    }
+
+    #[test]
+    fn only_the_built_in_facility_rule_is_movable() {
+        let rules = Rules::builtin();
+        let movable: Vec<&str> = rules
+            .rules
+            .iter()
+            .filter(|r| r.params.movable)
+            .map(|r| r.id.as_str())
+            .collect();
+        assert_eq!(movable, ["facility-named"]);
     }
 
     #[test]
