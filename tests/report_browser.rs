@@ -113,6 +113,9 @@ fn report() -> ReportData {
                 }),
             ],
             blocked: (0..n).map(|i| xy(i).0 == 6.0 && xy(i).1 != 4.0).collect(),
+            // No reasons: the map draws every blocked cell alike.
+            blocked_reason: Vec::new(),
+            blocking_rules: String::new(),
         },
         points: vec![
             PointView {
@@ -535,7 +538,7 @@ fn the_layer_and_show_toggles_follow_the_link() {
             .find(|(n, _)| n == "display")
             .map(|(_, v)| v.clone())
     };
-    assert_eq!(display("path", "blocked").as_deref(), Some("none"));
+    assert_eq!(display("g", "blocked").as_deref(), Some("none"));
     assert_eq!(display("g", "paths").as_deref(), Some("none"));
     assert_eq!(display("g", "points"), None);
 }
@@ -657,6 +660,36 @@ fn the_pipelines_report_draws_every_machine_where_plan_json_puts_it() {
         .iter()
         .map(|m| m["step_seconds"].as_f64().unwrap())
         .collect();
+    // Blocked cells are drawn by reason, as many as grid.json lists, and the legend states the
+    // import's blocking rules (the obstacle cover share, fences).
+    let dom = dump_dom(&chromium, &page, "t=0");
+    let mut listed: std::collections::BTreeMap<String, usize> = Default::default();
+    for row in grid["layers"]["blocked_reason"].as_array().unwrap() {
+        for why in row.as_array().unwrap().iter().filter_map(|v| v.as_str()) {
+            *listed.entry(why.to_string()).or_default() += 1;
+        }
+    }
+    assert!(
+        listed.contains_key("fence") && listed.contains_key("obstacle"),
+        "{listed:?}"
+    );
+    for (why, n) in &listed {
+        let drawn = tags_with(&dom, "path", &format!("data-reason=\"{why}\""));
+        assert_eq!(drawn.len(), 1, "one path for {why}");
+        assert_eq!(attr(&drawn[0], "data-cells"), n.to_string(), "{why} cells");
+    }
+    let legend = dom
+        .split("id=\"blocked-legend\"")
+        .nth(1)
+        .and_then(|rest| rest.split("</p>").next())
+        .expect("the blocked-cells legend");
+    for needle in [
+        format!("{} fence", listed["fence"]),
+        format!("{} obstacle", listed["obstacle"]),
+        "covers at least 50 % of it; a fence blocks every cell its line crosses".to_string(),
+    ] {
+        assert!(legend.contains(&needle), "{needle:?} in {legend}");
+    }
     for t in [0, 1, makespan / 2, makespan] {
         let dom = dump_dom(&chromium, &page, &format!("t={t}"));
         let markers = tags_with(&dom, "circle", "machine-marker");

@@ -526,6 +526,15 @@ fn report_data(
                 layer("danger", "", &layers.danger),
             ],
             blocked: layers.blocked.iter().map(Option::is_some).collect(),
+            blocked_reason: layers
+                .blocked
+                .iter()
+                .map(|b| b.map_or_else(String::new, |b| b.as_str().to_string()))
+                .collect(),
+            blocking_rules: format!(
+                "An obstacle blocks a cell when its footprint covers at least {} % of it; a fence blocks every cell its line crosses or touches.",
+                grid.obstacle_cover * 100.0
+            ),
         },
         points: grid
             .points

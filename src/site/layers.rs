@@ -24,6 +24,28 @@ pub enum Blocked {
     TooSteep,
 }
 
+impl Blocked {
+    /// Every reason, strongest first.
+    pub const ALL: [Blocked; 5] = [
+        Blocked::OutsideSite,
+        Blocked::Obstacle,
+        Blocked::NoTerrain,
+        Blocked::Fence,
+        Blocked::TooSteep,
+    ];
+
+    /// The name grid.json uses (snake_case), e.g. `outside_site`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Blocked::OutsideSite => "outside_site",
+            Blocked::Obstacle => "obstacle",
+            Blocked::NoTerrain => "no_terrain",
+            Blocked::Fence => "fence",
+            Blocked::TooSteep => "too_steep",
+        }
+    }
+}
+
 /// All layers of a grid.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Layers {
@@ -95,6 +117,13 @@ pub fn slope_value(gradient: Option<f64>, steep: f64, values: &LayerValues) -> f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn blocked_names_are_their_serialisation() {
+        for b in Blocked::ALL {
+            assert_eq!(serde_json::to_value(b).unwrap(), b.as_str());
+        }
+    }
 
     #[test]
     fn cell_gradient_matches_a_plane() {

@@ -292,21 +292,7 @@ fn flatten<T>(what: &str, m: Vec<Vec<T>>, width: usize, height: usize) -> Result
 
 /// The [`Blocked`] reason written as `name` (its snake_case serialisation).
 fn blocked_from_name(name: &str) -> Option<Blocked> {
-    [
-        Blocked::OutsideSite,
-        Blocked::Obstacle,
-        Blocked::NoTerrain,
-        Blocked::Fence,
-        Blocked::TooSteep,
-    ]
-    .into_iter()
-    .find(|b| {
-        serde_json::to_value(b)
-            .ok()
-            .as_ref()
-            .and_then(|v| v.as_str())
-            == Some(name)
-    })
+    Blocked::ALL.into_iter().find(|b| b.as_str() == name)
 }
 
 /// `grid.json` as read back: the written document's fields, owned.

@@ -46,6 +46,15 @@ pub struct GridView {
     pub layers: Vec<Layer>,
     /// `width × height` flags, row-major from the south-west corner: `true` where no machine may go.
     pub blocked: Vec<bool>,
+    /// Why each blocked cell is blocked (`obstacle`, `fence`, `outside_site`, `no_terrain`,
+    /// `too_steep`), in the same order; empty where free. May be empty as a whole (no reasons
+    /// known): the map then draws every blocked cell alike.
+    #[serde(default)]
+    pub blocked_reason: Vec<String>,
+    /// How cells come to be blocked, shown under the map: the obstacle cover share and the fence
+    /// rule the import used.
+    #[serde(default)]
+    pub blocking_rules: String,
 }
 
 /// One weighted grid layer, e.g. roughness or danger.
@@ -204,6 +213,12 @@ impl ReportData {
             return Err(format!(
                 "the blocked layer has {} cells, the grid {n_cells}",
                 grid.blocked.len()
+            ));
+        }
+        if !grid.blocked_reason.is_empty() && grid.blocked_reason.len() != n_cells {
+            return Err(format!(
+                "the blocked reasons cover {} cells, the grid {n_cells}",
+                grid.blocked_reason.len()
             ));
         }
         if let Some(layer) = grid.layers.iter().find(|l| l.values.len() != n_cells) {

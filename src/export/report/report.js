@@ -141,6 +141,26 @@
     for (var y = 0; y < H; y++) { for (var x = 0; x < W; x++) { if (isBlocked(x, y)) { cells.push([x, y]); } } }
     return cells;
   }
+  // Blocked cells by reason — obstacles hatched, fences solid, the rest in their own tones — so
+  // the import's two blocking rules (cover share, fence lines) can be seen and checked.
+  var BLOCKED_STYLE = { obstacle: 'url(#hatch)', fence: '#1d2430', outside_site: '#c9ced6', no_terrain: '#d9cdb6', too_steep: '#e3a96f' };
+  var BLOCKED_LABEL = { obstacle: 'obstacle', fence: 'fence', outside_site: 'outside the site', no_terrain: 'no terrain', too_steep: 'too steep', blocked: 'blocked' };
+  function drawBlocked(parent) {
+    var groups = {};
+    blockedCells().forEach(function (c) {
+      var why = (grid.blocked_reason && grid.blocked_reason[c[1] * W + c[0]]) || 'blocked';
+      (groups[why] = groups[why] || []).push(c);
+    });
+    var counts = [];
+    Object.keys(groups).sort().forEach(function (why) {
+      svg('path', { d: cellsPath(groups[why]), fill: BLOCKED_STYLE[why] || 'url(#hatch)', 'data-reason': why, 'data-cells': groups[why].length }, parent);
+      counts.push(groups[why].length + ' ' + (BLOCKED_LABEL[why] || why));
+    });
+    var legend = $('blocked-legend');
+    if (legend) {
+      legend.textContent = counts.length ? 'Blocked cells: ' + counts.join(', ') + '. ' + (grid.blocking_rules || '') : '';
+    }
+  }
   function drawPoints(parent, withLabels) {
     data.points.forEach(function (point) {
       var group = svg('g', { 'class': 'point', 'data-point': point.name }, parent);
@@ -190,7 +210,8 @@
   hatchPattern(defs, 'hatch');
   svg('rect', { x: 0, y: 0, width: W, height: H, fill: '#fbfcfd' }, map);
   var layerImage = svg('image', { x: 0, y: 0, width: W, height: H, preserveAspectRatio: 'none', opacity: 0.8, style: 'image-rendering:pixelated' }, map);
-  var blockedLayer = svg('path', { d: cellsPath(blockedCells()), fill: 'url(#hatch)', 'class': 'blocked' }, map);
+  var blockedLayer = svg('g', { 'class': 'blocked' }, map);
+  drawBlocked(blockedLayer);
   drawGridLines(map);
   svg('rect', { x: 0, y: 0, width: W, height: H, fill: 'none', stroke: '#1d2430', 'stroke-width': unit * 0.12 }, map);
   var suggestionLayer = svg('g', { 'class': 'suggestion-areas', display: 'none' }, map);

@@ -17,6 +17,16 @@ fn small() -> ReportData {
                 values: (0..n).map(f64::from).collect(),
             }],
             blocked: (0..n).map(|i| i == 5).collect(),
+            blocked_reason: (0..n)
+                .map(|i| {
+                    if i == 5 {
+                        "fence".into()
+                    } else {
+                        String::new()
+                    }
+                })
+                .collect(),
+            blocking_rules: "A fence blocks every cell its line crosses.".into(),
         },
         points: vec![PointView {
             name: "Gate".into(),
