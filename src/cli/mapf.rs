@@ -73,7 +73,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         ..options(args.suboptimality, args.time_limit)?
     };
     let started = Instant::now();
-    match plan::solve(&instance, &options) {
+    let spinner = super::progress::stage("planning");
+    let solved = plan::solve(&instance, &options);
+    drop(spinner);
+    match solved {
         Ok(plan) => {
             let runtime_s = started.elapsed().as_secs_f64();
             if let Some(path) = &args.paths {
@@ -145,10 +148,13 @@ fn run_realtime(args: &Args, deadline: Duration) -> Result<(), Failure> {
         ..RealtimeOptions::default().with_deadline(deadline)
     };
     let started = Instant::now();
+    let spinner = super::progress::stage("planning in real time");
     let answer = realtime::solve(&instance, &options).map_err(|e| match e {
         e @ PlanError::Infeasible => Failure::bad_input(e),
         e => Failure::internal(e),
-    })?;
+    });
+    drop(spinner);
+    let answer = answer?;
     let runtime_s = started.elapsed().as_secs_f64();
     if let Some(path) = &args.paths {
         write_paths(path, &answer.plan.paths).map_err(Failure::internal)?;
