@@ -14,6 +14,7 @@ use super::EntityId;
 use super::entity::Attribute;
 use super::error::{IfcError, WarningKind};
 use super::model::Builder;
+use super::outline;
 use super::parallel::map_chunks;
 use super::product::{Product, Shape, ShapeSource};
 use super::relations::{self, PsetCache, Relations};
@@ -275,11 +276,16 @@ fn z_range<'a>(points: impl Iterator<Item = &'a [f64; 3]>) -> Option<(f64, f64)>
 
 /// The XY union of the triangles that have area in plan (empty when all are vertical), or `None`
 /// when the mesh is too large or too tangled to outline within the bounds below.
+///
+/// Meshes whose plan triangles tile the plane (terrain, the caps of most solids) are outlined
+/// from their boundary edges in linear time ([`outline::tiling_outline`]); the others are
+/// unioned.
 fn union_of_triangles(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> Option<MultiPolygon<f64>> {
     // Below this plan area (m²) a triangle is a vertical face seen edge-on.
     const MIN_AREA: f64 = 1e-8;
-    // Plan triangles equal to this resolution (m) are one: the top and bottom caps of an
-    // extruded solid project onto the same triangles, which halves the union's input.
+    // Plan points equal to this resolution (m) are one: the top and bottom caps of an extruded
+    // solid project onto the same triangles, which halves the input, and neighbouring
+    // triangles share their corners exactly, which the outline needs.
     const SAME_POINT: f64 = 1e-4;
     let key = |p: [f64; 3]| {
         (
@@ -287,35 +293,54 @@ fn union_of_triangles(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> Option<M
             (p[1] / SAME_POINT).round() as i64,
         )
     };
-    let mut seen = rustc_hash::FxHashSet::default();
-    let polygons: Vec<Polygon<f64>> = triangles
-        .iter()
-        .filter_map(|t| {
-            let [a, b, c] = t.map(|i| vertices[i as usize]);
-            let twice_area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
-            if twice_area.abs() / 2.0 <= MIN_AREA {
-                return None;
-            }
-            let mut corners = [key(a), key(b), key(c)];
-            corners.sort_unstable();
-            if !seen.insert(corners) {
-                return None;
-            }
-            // Top and bottom faces of a solid project with opposite windings; under a
-            // non-zero fill rule they would cancel, so every triangle is made counter-clockwise.
-            let (b, c) = if twice_area > 0.0 { (b, c) } else { (c, b) };
-            let ring = [a, b, c, a].map(|p| Coord { x: p[0], y: p[1] });
-            Some(Polygon::new(LineString::from(ring.to_vec()), Vec::new()))
+    let mut index = rustc_hash::FxHashMap::default();
+    let mut points: Vec<Coord<f64>> = Vec::new();
+    let mut point_of = |p: [f64; 3]| {
+        *index.entry(key(p)).or_insert_with(|| {
+            points.push(Coord { x: p[0], y: p[1] });
+            (points.len() - 1) as u32
         })
-        .collect();
-    // The union costs superlinear time: one 1.7 MB wall (corpus file 450) took 20 s. Beyond this
-    // many distinct triangles the caller falls back to the hull of the vertices, with a warning.
-    if polygons.is_empty() {
+    };
+    let mut seen = rustc_hash::FxHashSet::default();
+    let mut plan_triangles: Vec<[u32; 3]> = Vec::new();
+    for t in triangles {
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        let twice_area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+        if twice_area.abs() / 2.0 <= MIN_AREA {
+            continue;
+        }
+        // Top and bottom faces of a solid project with opposite windings; under a non-zero
+        // fill rule they would cancel, so every triangle is made counter-clockwise.
+        let (b, c) = if twice_area > 0.0 { (b, c) } else { (c, b) };
+        let corners = [point_of(a), point_of(b), point_of(c)];
+        let mut sorted = corners;
+        sorted.sort_unstable();
+        // Corners merged by the resolution: a sliver, not a plan triangle.
+        if sorted[0] == sorted[1] || sorted[1] == sorted[2] {
+            continue;
+        }
+        if seen.insert(sorted) {
+            plan_triangles.push(corners);
+        }
+    }
+    if plan_triangles.is_empty() {
         return Some(MultiPolygon(Vec::new()));
     }
-    if polygons.len() > MAX_UNION_TRIANGLES {
+    if let Some(outline) = outline::tiling_outline(&points, &plan_triangles) {
+        return Some(outline);
+    }
+    // The union costs superlinear time: one 1.7 MB wall (corpus file 450) took 20 s. Beyond this
+    // many distinct triangles the caller falls back to the hull of the vertices, with a warning.
+    if plan_triangles.len() > MAX_UNION_TRIANGLES {
         return None;
     }
+    let polygons: Vec<Polygon<f64>> = plan_triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| points[i as usize]);
+            Polygon::new(LineString::from(vec![a, b, c, a]), Vec::new())
+        })
+        .collect();
     bounded_union(&polygons)
 }
 
@@ -466,9 +491,9 @@ mod tests {
     }
 
     #[test]
-    fn too_many_triangles_are_not_outlined() {
-        // One more disjoint plan triangle than the union accepts: the caller falls back to the
-        // vertices' hull and warns.
+    fn too_many_separate_triangles_are_not_outlined() {
+        // One more disjoint plan triangle than the union accepts, far more pieces than the
+        // tiling outline nests: the caller falls back to the vertices' hull and warns.
         let n = MAX_UNION_TRIANGLES + 1;
         let v: Vec<[f64; 3]> = (0..n)
             .flat_map(|k| {

@@ -26,6 +26,7 @@ mod error;
 mod footprint;
 mod georef;
 mod model;
+mod outline;
 mod parallel;
 mod product;
 mod relations;
