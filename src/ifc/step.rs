@@ -179,9 +179,6 @@ pub(crate) fn mesh_products(
     let config = |rtc_offset| RouterConfig {
         unit_scale,
         rtc_offset,
-        // Footprints do not need tiny boolean cuts (bolt holes, notches); skipping them is the
-        // difference between seconds and tens of seconds on Tekla steel models.
-        skip_small_cuts: true,
         ..RouterConfig::default()
     };
     // Mesh positions are f32: at georeferenced coordinates (4.5e6 m) that is 0.5 m steps, so
@@ -230,19 +227,36 @@ const OBJECT_PLACEMENT: usize = 5;
 /// - the mesher gives up on a whole product whose ObjectPlacement is a dangling reference (the
 ///   corpus's `580--wall--wrong-geometry.ifc`); the placement becomes `$`, i.e. the world origin,
 ///   which is also where the model's own placement code puts it (with a warning).
+///
+/// A third rewrite departs from IfcOpenShell on purpose: a boolean DIFFERENCE whose cutter is a
+/// solid (not a half-space) becomes its first operand, so the footprint is the host's, uncut.
+/// An exact solid-solid subtraction costs the mesher 10–200 ms (15 of them on the corpus's
+/// 580 wall take 0.2 s of its 0.2 s), and it can only shrink the footprint where the cutter
+/// goes through the host's whole height; openings (IfcRelVoidsElement) are not cut either, so
+/// footprints are the bodies before subtractions: never smaller than the real ones. Half-space
+/// clips (wall tops under a roof, mitred ends) are cheap plane cuts and stay.
 fn mesher_view(
     bytes: &[u8],
     spans: &mut [(u32, usize, usize)],
     products: &[u32],
 ) -> Option<Vec<u8>> {
-    let defined: rustc_hash::FxHashSet<u32> = spans.iter().map(|s| s.0).collect();
+    let records: rustc_hash::FxHashMap<u32, (usize, usize)> = spans
+        .iter()
+        .map(|&(id, start, end)| (id, (start, end)))
+        .collect();
+    let record_of = |id: u32| {
+        let &(start, end) = records.get(&id)?;
+        bytes.get(start..end)
+    };
     let products: rustc_hash::FxHashSet<u32> = products.iter().copied().collect();
     let mut copy: Option<Vec<u8>> = None;
     for (id, start, end) in spans.iter_mut() {
         let Some(record) = bytes.get(*start..*end) else {
             continue;
         };
-        let Some(rewritten) = rewrite(record, products.contains(id), &defined) else {
+        let rewritten = uncut_host(*id, record, &record_of)
+            .or_else(|| rewrite(record, products.contains(id), &|r| records.contains_key(&r)));
+        let Some(rewritten) = rewritten else {
             continue;
         };
         let copy = copy.get_or_insert_with(|| {
@@ -258,13 +272,65 @@ fn mesher_view(
     copy
 }
 
-/// One record as [`mesher_view`] rewrites it, or `None` when it stays as it is.
-fn rewrite(
-    record: &[u8],
-    is_product: bool,
-    defined: &rustc_hash::FxHashSet<u32>,
+/// Keywords of the cutters [`uncut_host`] keeps: half-spaces, which the mesher clips cheaply.
+const HALF_SPACES: [&[u8]; 3] = [
+    b"IFCHALFSPACESOLID",
+    b"IFCPOLYGONALBOUNDEDHALFSPACE",
+    b"IFCBOXEDHALFSPACE",
+];
+
+/// Most boolean results [`uncut_host`] follows down to the host; deeper chains (or cycles) are
+/// left to the mesher.
+const MAX_CUT_CHAIN: usize = 10_000;
+
+/// For a boolean DIFFERENCE `#id` with a solid cutter: the record of its host (the first operand,
+/// followed through nested such differences) under the id `#id`. `None` otherwise.
+fn uncut_host<'a>(
+    id: u32,
+    record: &'a [u8],
+    record_of: &dyn Fn(u32) -> Option<&'a [u8]>,
 ) -> Option<Vec<u8>> {
-    // `#id=KEYWORD(`: the keyword starts after the `=` and any blanks.
+    let mut host = record;
+    for _ in 0..MAX_CUT_CHAIN {
+        match solid_cut_host(host, record_of) {
+            Some(next) => host = next,
+            None if std::ptr::eq(host, record) => return None,
+            None => {
+                let body = &host[host.iter().position(|&b| b == b'=')?..];
+                return Some([format!("#{id}").as_bytes(), body].concat());
+            }
+        }
+    }
+    None
+}
+
+/// The host record of `record` when it is a DIFFERENCE with a solid cutter.
+fn solid_cut_host<'a>(
+    record: &[u8],
+    record_of: &dyn Fn(u32) -> Option<&'a [u8]>,
+) -> Option<&'a [u8]> {
+    let keyword = record_keyword(record)?;
+    let is_boolean = [b"IFCBOOLEANRESULT".as_slice(), b"IFCBOOLEANCLIPPINGRESULT"]
+        .iter()
+        .any(|k| keyword.eq_ignore_ascii_case(k));
+    let attribute = |k| {
+        let (lo, hi) = top_level_attribute(record, k)?;
+        std::str::from_utf8(&record[lo..hi]).ok().map(str::trim)
+    };
+    if !is_boolean || !attribute(0)?.eq_ignore_ascii_case(".DIFFERENCE.") {
+        return None;
+    }
+    let reference = |k| attribute(k)?.strip_prefix('#')?.parse::<u32>().ok();
+    let cutter = record_keyword(record_of(reference(2)?)?)?;
+    if HALF_SPACES.iter().any(|k| cutter.eq_ignore_ascii_case(k)) {
+        return None;
+    }
+    record_of(reference(1)?)
+}
+
+/// The keyword of `#id=KEYWORD(…);`, and the offset where it starts.
+fn keyword_at(record: &[u8]) -> Option<(usize, &[u8])> {
+    // The keyword starts after the `=` and any blanks and ends at `(` or a blank.
     let eq = record.iter().position(|&b| b == b'=')?;
     let at = eq
         + 1
@@ -272,13 +338,22 @@ fn rewrite(
             .iter()
             .take_while(|b| b.is_ascii_whitespace())
             .count();
+    let len = record[at..]
+        .iter()
+        .take_while(|&&b| b != b'(' && !b.is_ascii_whitespace())
+        .count();
+    Some((at, &record[at..at + len]))
+}
+
+fn record_keyword(record: &[u8]) -> Option<&[u8]> {
+    keyword_at(record).map(|(_, keyword)| keyword)
+}
+
+/// One record as [`mesher_view`] rewrites it, or `None` when it stays as it is.
+fn rewrite(record: &[u8], is_product: bool, defined: &dyn Fn(u32) -> bool) -> Option<Vec<u8>> {
+    let (at, keyword) = keyword_at(record)?;
     let (from, to) = BARE_REPRESENTATION;
-    let after = record.get(at + from.len()).copied();
-    let is_bare = record
-        .get(at..at + from.len())
-        .is_some_and(|k| k.eq_ignore_ascii_case(from))
-        && after.is_some_and(|b| b == b'(' || b.is_ascii_whitespace());
-    if is_bare {
+    if keyword.eq_ignore_ascii_case(from) {
         return Some([&record[..at], to, &record[at + from.len()..]].concat());
     }
     if !is_product {
@@ -287,7 +362,7 @@ fn rewrite(
     let (lo, hi) = top_level_attribute(record, OBJECT_PLACEMENT)?;
     let text = std::str::from_utf8(&record[lo..hi]).ok()?.trim();
     let target: u32 = text.strip_prefix('#')?.parse().ok()?;
-    if defined.contains(&target) {
+    if defined(target) {
         return None;
     }
     Some([&record[..lo], b"$".as_slice(), &record[hi..]].concat())
@@ -446,5 +521,45 @@ mod tests {
         assert_eq!(spans[2], (9, s2, e2), "a defined placement stays");
         let mut not_product = vec![(7, s0, e0), (8, s1, e1)];
         assert!(mesher_view(text, &mut not_product, &[]).is_none());
+    }
+
+    #[test]
+    fn solid_cuts_leave_their_host_and_half_space_clips_stay() {
+        let lines = [
+            "#1=IFCBOOLEANRESULT(.DIFFERENCE.,#2,#5);",
+            "#2 = IfcBooleanResult (.DIFFERENCE., #3, #6);",
+            "#3=IFCBOOLEANCLIPPINGRESULT(.DIFFERENCE.,#4,#7);",
+            "#4=IFCEXTRUDEDAREASOLID(#9,#9,#9,3.);",
+            "#5=IFCEXTRUDEDAREASOLID(#9,#9,#9,1.);",
+            "#6=IFCFACETEDBREP(#9);",
+            "#7=IFCHALFSPACESOLID(#9,.F.);",
+            "#8=IFCBOOLEANRESULT(.UNION.,#4,#5);",
+        ];
+        let text = lines.join("\n");
+        let mut at = 0;
+        let mut spans: Vec<(u32, usize, usize)> = lines
+            .iter()
+            .enumerate()
+            .map(|(k, line)| {
+                let span = (k as u32 + 1, at, at + line.len());
+                at += line.len() + 1;
+                span
+            })
+            .collect();
+        let copy = mesher_view(text.as_bytes(), &mut spans, &[]).expect("two solid cuts");
+        let record = |k: usize| std::str::from_utf8(&copy[spans[k].1..spans[k].2]).unwrap();
+        // Both solid cuts become the half-space clip under their own ids; the clip, the solids
+        // and the union stay as written.
+        assert_eq!(
+            record(0),
+            "#1=IFCBOOLEANCLIPPINGRESULT(.DIFFERENCE.,#4,#7);"
+        );
+        assert_eq!(
+            record(1),
+            "#2=IFCBOOLEANCLIPPINGRESULT(.DIFFERENCE.,#4,#7);"
+        );
+        for (k, line) in lines.iter().enumerate().skip(2) {
+            assert_eq!(record(k), *line);
+        }
     }
 }
