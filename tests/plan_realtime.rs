@@ -202,6 +202,9 @@ fn a_halted_cbs_still_gives_a_full_valid_plan() {
     let answer = realtime::solve(&instance, &options).unwrap();
     assert_ne!(answer.method, Method::Cbs);
     check(&instance, &answer);
+    // The halted CBS's work stays in the statistics: its root and the node it expanded.
+    assert!(answer.plan.stats.nodes_generated >= 1);
+    assert!(answer.plan.stats.initial_conflicts.total() > 0);
     let again = realtime::solve(&instance, &options).unwrap();
     assert_eq!(
         again.plan.paths, answer.plan.paths,

@@ -42,7 +42,7 @@ use space_time::{SpaceTimeAstar, path_cost};
 type PairConflicts = std::collections::BTreeMap<(usize, usize), u64>;
 
 /// What CBS ended with: an optimal plan, or a lower bound and the conflicts it met.
-type CbsOutcome = Result<Plan, (u64, PairConflicts)>;
+type CbsOutcome = Result<Plan, (u64, PairConflicts, Stats)>;
 
 /// A complete plan before improvement.
 struct Candidate {
@@ -358,6 +358,7 @@ pub fn solve_released(
 
     // 2. Optimal CBS within its share of the deadline (counted from the start).
     let mut cbs_conflicts = None;
+    let mut cbs_stats = Stats::default();
     if let Some(found) = run_cbs(instance, release, options, &clock)? {
         match found {
             Ok(plan) => {
@@ -378,9 +379,10 @@ pub fn solve_released(
                     runtime_s: clock.elapsed_s(),
                 });
             }
-            Err((bound, pairs)) => {
+            Err((bound, pairs, stats)) => {
                 lower_bound = lower_bound.max(bound);
                 cbs_conflicts = Some(pairs);
+                cbs_stats = stats;
             }
         }
     }
@@ -447,9 +449,14 @@ pub fn solve_released(
         })
         .collect();
     let mut plan = assemble(instance, &paths, lower_bound);
-    plan.stats.low_level_expansions = expansions;
-    plan.stats.low_level_calls = calls;
-    plan.stats.total_s = clock.elapsed_s();
+    // What the halted CBS did (CT nodes, conflicts met) stays on record, with the low-level
+    // work of every phase.
+    plan.stats = Stats {
+        low_level_expansions: cbs_stats.low_level_expansions + expansions,
+        low_level_calls: cbs_stats.low_level_calls + calls,
+        total_s: clock.elapsed_s(),
+        ..cbs_stats
+    };
     Ok(RealtimePlan {
         plan,
         complete: true,
@@ -504,8 +511,8 @@ fn planned(reason: &str) -> AgentOutcome {
 }
 
 /// Optimal CBS within its share: `None` when skipped, `Some(Ok(plan))` when it finished,
-/// `Some(Err((lower_bound, conflicts)))` when it halted, with the conflicts it met per pair of
-/// agents (initial and resolved).
+/// `Some(Err((lower_bound, conflicts, stats)))` when it halted, with the conflicts it met per pair
+/// of agents (initial and resolved) and its statistics.
 fn run_cbs(
     instance: &Instance,
     release: &[u32],
@@ -540,11 +547,11 @@ fn run_cbs(
         Ok(plan) => Ok(Some(Ok(plan))),
         Err((PlanError::Halted { lower_bound, .. }, stats)) => {
             // Strategy 1 counts over the initial and the updated conflicts, as CBS met them.
-            let mut pairs = stats.initial_conflicts.by_pair;
-            for (pair, count) in stats.resolved_conflicts.by_pair {
+            let mut pairs = stats.initial_conflicts.by_pair.clone();
+            for (&pair, &count) in &stats.resolved_conflicts.by_pair {
                 *pairs.entry(pair).or_default() += count;
             }
-            Ok(Some(Err((lower_bound, pairs))))
+            Ok(Some(Err((lower_bound, pairs, *stats))))
         }
         Err((e, _)) => Err(e),
     }
