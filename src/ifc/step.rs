@@ -228,13 +228,15 @@ const OBJECT_PLACEMENT: usize = 5;
 ///   corpus's `580--wall--wrong-geometry.ifc`); the placement becomes `$`, i.e. the world origin,
 ///   which is also where the model's own placement code puts it (with a warning).
 ///
-/// A third rewrite departs from IfcOpenShell on purpose: a boolean DIFFERENCE whose cutter is a
-/// solid (not a half-space) becomes its first operand, so the footprint is the host's, uncut.
-/// An exact solid-solid subtraction costs the mesher 10–200 ms (15 of them on the corpus's
-/// 580 wall take 0.2 s of its 0.2 s), and it can only shrink the footprint where the cutter
+/// A third rewrite departs from IfcOpenShell on purpose: a boolean DIFFERENCE whose cutter is
+/// bounded (a solid, an IfcPolygonalBoundedHalfSpace, an IfcBoxedHalfSpace) becomes its first
+/// operand, so the footprint is the host's, uncut. The mesher subtracts those with exact
+/// predicates, its slowest operation (the corpus's 580 wall: 0.2 s for 15 cuts; construction.ifc:
+/// 19 bounded half-spaces, 40 % of its import), and a cut can only shrink the footprint where it
 /// goes through the host's whole height; openings (IfcRelVoidsElement) are not cut either, so
-/// footprints are the bodies before subtractions: never smaller than the real ones. Half-space
-/// clips (wall tops under a roof, mitred ends) are cheap plane cuts and stay.
+/// footprints are the bodies before subtractions: never smaller than the real ones (on the
+/// corpus, 2 of 4,833 bounding boxes grow past IfcOpenShell's by more than 5 cm: 5.7 cm, two
+/// duplex.ifc walls). Unbounded IfcHalfSpaceSolid clips are cheap plane cuts and stay.
 fn mesher_view(
     bytes: &[u8],
     spans: &mut [(u32, usize, usize)],
@@ -272,12 +274,9 @@ fn mesher_view(
     copy
 }
 
-/// Keywords of the cutters [`uncut_host`] keeps: half-spaces, which the mesher clips cheaply.
-const HALF_SPACES: [&[u8]; 3] = [
-    b"IFCHALFSPACESOLID",
-    b"IFCPOLYGONALBOUNDEDHALFSPACE",
-    b"IFCBOXEDHALFSPACE",
-];
+/// Keywords of the cutters [`uncut_host`] keeps: unbounded half-spaces, which the mesher clips
+/// as planes.
+const HALF_SPACES: [&[u8]; 1] = [b"IFCHALFSPACESOLID"];
 
 /// Most boolean results [`uncut_host`] follows down to the host; deeper chains (or cycles) are
 /// left to the mesher.
@@ -524,7 +523,7 @@ mod tests {
     }
 
     #[test]
-    fn solid_cuts_leave_their_host_and_half_space_clips_stay() {
+    fn bounded_cuts_leave_their_host_and_plane_clips_stay() {
         let lines = [
             "#1=IFCBOOLEANRESULT(.DIFFERENCE.,#2,#5);",
             "#2 = IfcBooleanResult (.DIFFERENCE., #3, #6);",
@@ -534,6 +533,8 @@ mod tests {
             "#6=IFCFACETEDBREP(#9);",
             "#7=IFCHALFSPACESOLID(#9,.F.);",
             "#8=IFCBOOLEANRESULT(.UNION.,#4,#5);",
+            "#9=IFCBOOLEANCLIPPINGRESULT(.DIFFERENCE.,#4,#10);",
+            "#10=IFCPOLYGONALBOUNDEDHALFSPACE(#9,.F.,#9,#9);",
         ];
         let text = lines.join("\n");
         let mut at = 0;
@@ -546,10 +547,10 @@ mod tests {
                 span
             })
             .collect();
-        let copy = mesher_view(text.as_bytes(), &mut spans, &[]).expect("two solid cuts");
+        let copy = mesher_view(text.as_bytes(), &mut spans, &[]).expect("three bounded cuts");
         let record = |k: usize| std::str::from_utf8(&copy[spans[k].1..spans[k].2]).unwrap();
-        // Both solid cuts become the half-space clip under their own ids; the clip, the solids
-        // and the union stay as written.
+        // Both solid cuts become the half-space clip under their own ids, the bounded half-space
+        // cut its host; the plane clip, the solids and the union stay as written.
         assert_eq!(
             record(0),
             "#1=IFCBOOLEANCLIPPINGRESULT(.DIFFERENCE.,#4,#7);"
@@ -558,8 +559,11 @@ mod tests {
             record(1),
             "#2=IFCBOOLEANCLIPPINGRESULT(.DIFFERENCE.,#4,#7);"
         );
-        for (k, line) in lines.iter().enumerate().skip(2) {
-            assert_eq!(record(k), *line);
+        assert_eq!(record(8), "#9=IFCEXTRUDEDAREASOLID(#9,#9,#9,3.);");
+        for (k, line) in lines.iter().enumerate() {
+            if ![0, 1, 8].contains(&k) {
+                assert_eq!(record(k), *line);
+            }
         }
     }
 }
