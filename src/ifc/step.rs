@@ -251,12 +251,14 @@ fn mesher_view(
         bytes.get(start..end)
     };
     let products: rustc_hash::FxHashSet<u32> = products.iter().copied().collect();
+    let mut uncut = UncutHosts::new(record_of);
     let mut copy: Option<Vec<u8>> = None;
     for (id, start, end) in spans.iter_mut() {
         let Some(record) = bytes.get(*start..*end) else {
             continue;
         };
-        let rewritten = uncut_host(*id, record, &record_of)
+        let rewritten = uncut
+            .rewrite(*id)
             .or_else(|| rewrite(record, products.contains(id), &|r| records.contains_key(&r)));
         let Some(rewritten) = rewritten else {
             continue;
@@ -274,40 +276,89 @@ fn mesher_view(
     copy
 }
 
-/// Keywords of the cutters [`uncut_host`] keeps: unbounded half-spaces, which the mesher clips
+/// Keywords of the cutters [`UncutHosts`] keeps: unbounded half-spaces, which the mesher clips
 /// as planes.
 const HALF_SPACES: [&[u8]; 1] = [b"IFCHALFSPACESOLID"];
 
-/// Most boolean results [`uncut_host`] follows down to the host; deeper chains (or cycles) are
-/// left to the mesher.
-const MAX_CUT_CHAIN: usize = 10_000;
-
-/// For a boolean DIFFERENCE `#id` with a solid cutter: the record of its host (the first operand,
-/// followed through nested such differences) under the id `#id`. `None` otherwise.
-fn uncut_host<'a>(
-    id: u32,
-    record: &'a [u8],
-    record_of: &dyn Fn(u32) -> Option<&'a [u8]>,
-) -> Option<Vec<u8>> {
-    let mut host = record;
-    for _ in 0..MAX_CUT_CHAIN {
-        match solid_cut_host(host, record_of) {
-            Some(next) => host = next,
-            None if std::ptr::eq(host, record) => return None,
-            None => {
-                let body = &host[host.iter().position(|&b| b == b'=')?..];
-                return Some([format!("#{id}").as_bytes(), body].concat());
-            }
-        }
-    }
-    None
+/// For each boolean DIFFERENCE with a bounded cutter, its host: the first operand, followed
+/// through nested such differences. Memoised, so that long chains cost linear time in all.
+struct UncutHosts<'a, F: Fn(u32) -> Option<&'a [u8]>> {
+    record_of: F,
+    known: rustc_hash::FxHashMap<u32, Resolved>,
 }
 
-/// The host record of `record` when it is a DIFFERENCE with a solid cutter.
-fn solid_cut_host<'a>(
+#[derive(Clone, Copy)]
+enum Resolved {
+    /// A bounded cut, with the id of its host.
+    Host(u32),
+    /// Not a bounded cut: the host of the cuts above it.
+    NotCut,
+    /// A cut without a host (a cycle, a dangling operand), or one on the walk in progress.
+    NoHost,
+}
+
+impl<'a, F: Fn(u32) -> Option<&'a [u8]>> UncutHosts<'a, F> {
+    fn new(record_of: F) -> Self {
+        UncutHosts {
+            record_of,
+            known: rustc_hash::FxHashMap::default(),
+        }
+    }
+
+    /// `#id`'s record rewritten as its host's record under the id `#id`, or `None` when `#id` is
+    /// not a bounded cut with a host.
+    fn rewrite(&mut self, id: u32) -> Option<Vec<u8>> {
+        let host = self.host_of(id)?;
+        let record = (self.record_of)(host)?;
+        let body = &record[record.iter().position(|&b| b == b'=')?..];
+        Some([format!("#{id}").as_bytes(), body].concat())
+    }
+
+    fn host_of(&mut self, id: u32) -> Option<u32> {
+        if let Some(&resolved) = self.known.get(&id) {
+            return match resolved {
+                Resolved::Host(host) => Some(host),
+                Resolved::NotCut | Resolved::NoHost => None,
+            };
+        }
+        let mut chain = Vec::new();
+        let mut at = id;
+        let host = loop {
+            match self.known.get(&at) {
+                Some(Resolved::Host(host)) => break Some(*host),
+                Some(Resolved::NotCut) => break Some(at),
+                Some(Resolved::NoHost) => break None,
+                None => {}
+            }
+            let Some(record) = (self.record_of)(at) else {
+                break None;
+            };
+            match bounded_cut_host(record, &self.record_of) {
+                Some(next) => {
+                    // Marked until the walk ends, so that meeting it again is a cycle.
+                    self.known.insert(at, Resolved::NoHost);
+                    chain.push(at);
+                    at = next;
+                }
+                None => {
+                    self.known.insert(at, Resolved::NotCut);
+                    break Some(at);
+                }
+            }
+        };
+        let resolved = host.map_or(Resolved::NoHost, Resolved::Host);
+        for &link in &chain {
+            self.known.insert(link, resolved);
+        }
+        host.filter(|_| !chain.is_empty())
+    }
+}
+
+/// The host id of `record` when it is a DIFFERENCE whose cutter is not an unbounded half-space.
+fn bounded_cut_host<'a>(
     record: &[u8],
-    record_of: &dyn Fn(u32) -> Option<&'a [u8]>,
-) -> Option<&'a [u8]> {
+    record_of: &impl Fn(u32) -> Option<&'a [u8]>,
+) -> Option<u32> {
     let keyword = record_keyword(record)?;
     let is_boolean = [b"IFCBOOLEANRESULT".as_slice(), b"IFCBOOLEANCLIPPINGRESULT"]
         .iter()
@@ -324,7 +375,7 @@ fn solid_cut_host<'a>(
     if HALF_SPACES.iter().any(|k| cutter.eq_ignore_ascii_case(k)) {
         return None;
     }
-    record_of(reference(1)?)
+    reference(1)
 }
 
 /// The keyword of `#id=KEYWORD(…);`, and the offset where it starts.
@@ -535,6 +586,9 @@ mod tests {
             "#8=IFCBOOLEANRESULT(.UNION.,#4,#5);",
             "#9=IFCBOOLEANCLIPPINGRESULT(.DIFFERENCE.,#4,#10);",
             "#10=IFCPOLYGONALBOUNDEDHALFSPACE(#9,.F.,#9,#9);",
+            "#11=IFCBOOLEANRESULT(.DIFFERENCE.,#12,#5);",
+            "#12=IFCBOOLEANRESULT(.DIFFERENCE.,#11,#5);",
+            "#13=IFCBOOLEANRESULT(.DIFFERENCE.,#99,#5);",
         ];
         let text = lines.join("\n");
         let mut at = 0;
@@ -550,7 +604,8 @@ mod tests {
         let copy = mesher_view(text.as_bytes(), &mut spans, &[]).expect("three bounded cuts");
         let record = |k: usize| std::str::from_utf8(&copy[spans[k].1..spans[k].2]).unwrap();
         // Both solid cuts become the half-space clip under their own ids, the bounded half-space
-        // cut its host; the plane clip, the solids and the union stay as written.
+        // cut its host; the plane clip, the solids, the union, a cycle of cuts and a cut of a
+        // missing host stay as written.
         assert_eq!(
             record(0),
             "#1=IFCBOOLEANCLIPPINGRESULT(.DIFFERENCE.,#4,#7);"
@@ -564,6 +619,28 @@ mod tests {
             if ![0, 1, 8].contains(&k) {
                 assert_eq!(record(k), *line);
             }
+        }
+    }
+
+    #[test]
+    fn a_long_chain_of_cuts_resolves_every_link_to_the_host() {
+        // #1 is the host; #k cuts #k-1 with the solid #1, so every #k ≥ 2 is the host uncut.
+        let n = 20_000;
+        let mut text = String::from("#1=IFCEXTRUDEDAREASOLID($,$,$,1.);");
+        let mut spans = vec![(1, 0, text.len())];
+        for k in 2..=n {
+            text.push('\n');
+            let start = text.len();
+            text.push_str(&format!(
+                "#{k}=IFCBOOLEANRESULT(.DIFFERENCE.,#{},#1);",
+                k - 1
+            ));
+            spans.push((k, start, text.len()));
+        }
+        let copy = mesher_view(text.as_bytes(), &mut spans, &[]).expect("every link is a cut");
+        for &(k, start, end) in &spans[1..] {
+            let record = std::str::from_utf8(&copy[start..end]).unwrap();
+            assert_eq!(record, format!("#{k}=IFCEXTRUDEDAREASOLID($,$,$,1.);"));
         }
     }
 }
