@@ -31,7 +31,8 @@ const FAR_AWAY: f64 = 1.3e7;
 /// Classes whose triangles are kept as terrain surfaces.
 const TERRAIN_CLASSES: [&str; 3] = ["IfcSite", "IfcGeographicElement", "IfcGeotechnicalElement"];
 
-/// Most plan triangles unioned into one footprint; larger meshes get their vertex hull.
+/// Most plan triangles unioned into one footprint; larger meshes that do not tile the plan get
+/// their vertex hull.
 const MAX_UNION_TRIANGLES: usize = 5_000;
 
 /// Most outline vertices the partial unions of one footprint may hold; beyond it the footprint

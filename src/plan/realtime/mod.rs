@@ -41,7 +41,7 @@ use space_time::{SpaceTimeAstar, path_cost};
 /// Conflicts per pair of agents `(a, b)`, `a < b`.
 type PairConflicts = std::collections::BTreeMap<(usize, usize), u64>;
 
-/// What CBS ended with: an optimal plan, or a lower bound and the conflicts it met.
+/// What CBS ended with: an optimal plan, or a lower bound, the conflicts it met and its statistics.
 type CbsOutcome = Result<Plan, (u64, PairConflicts, Stats)>;
 
 /// A complete plan before improvement.
