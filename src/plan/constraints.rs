@@ -73,6 +73,32 @@ pub(crate) struct ConstraintTable {
     /// longer change with time.
     latest: u32,
     goal: Option<CellId>,
+    /// Cells with a vertex, barrier or range constraint: most cells the search meets have none,
+    /// and one bit test spares it the three set lookups.
+    cells: CellFilter,
+    /// The arrival cells of the edge constraints, likewise.
+    edge_cells: CellFilter,
+}
+
+/// A set of cells that may answer "maybe" for a cell not in it (1 024 bits, by cell index).
+#[derive(Clone, Debug, Default)]
+struct CellFilter([u64; 16]);
+
+impl CellFilter {
+    fn bit(cell: CellId) -> (usize, u64) {
+        let i = cell.idx() % 1024;
+        (i / 64, 1 << (i % 64))
+    }
+
+    fn insert(&mut self, cell: CellId) {
+        let (word, bit) = CellFilter::bit(cell);
+        self.0[word] |= bit;
+    }
+
+    fn may_contain(&self, cell: CellId) -> bool {
+        let (word, bit) = CellFilter::bit(cell);
+        self.0[word] & bit != 0
+    }
 }
 
 impl ConstraintTable {
@@ -95,6 +121,7 @@ impl ConstraintTable {
         match constraint {
             Constraint::Vertex { cell, t } => {
                 self.vertex.insert((cell, t));
+                self.cells.insert(cell);
                 if Some(cell) == self.goal {
                     self.goal_blocked_until = Some(self.goal_blocked_until.map_or(t, |g| g.max(t)));
                 }
@@ -102,6 +129,7 @@ impl ConstraintTable {
             }
             Constraint::Edge { from, to, t } => {
                 self.edge.insert((from, to, t));
+                self.edge_cells.insert(to);
                 self.latest = self.latest.max(t);
             }
             Constraint::FinishAfter { t } => {
@@ -113,11 +141,13 @@ impl ConstraintTable {
                 self.latest = self.latest.max(t);
             }
             Constraint::Barrier { cell, t } => {
+                self.cells.insert(cell);
                 let entry = self.barrier.entry(cell).or_insert(t);
                 *entry = (*entry).min(t);
                 self.latest = self.latest.max(t);
             }
             Constraint::Range { cell, from, to } => {
+                self.cells.insert(cell);
                 self.ranges.entry(cell).or_default().push((from, to));
                 if Some(cell) == self.goal {
                     self.goal_blocked_until =
@@ -130,6 +160,9 @@ impl ConstraintTable {
 
     /// May the agent be in `cell` at time `t`?
     pub(crate) fn vertex_ok(&self, cell: CellId, t: u32) -> bool {
+        if !self.cells.may_contain(cell) {
+            return true;
+        }
         if self.barrier.get(&cell).is_some_and(|&from| t >= from) {
             return false;
         }
@@ -146,7 +179,7 @@ impl ConstraintTable {
 
     /// May the agent move from `from` to `to` arriving at time `t`?
     pub(crate) fn edge_ok(&self, from: CellId, to: CellId, t: u32) -> bool {
-        self.edge.is_empty() || !self.edge.contains(&(from, to, t))
+        !self.edge_cells.may_contain(to) || !self.edge.contains(&(from, to, t))
     }
 
     /// May the agent, at its goal at time `t`, stay there for good (its final arrival)?

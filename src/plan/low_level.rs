@@ -42,50 +42,97 @@ impl Path {
 }
 
 /// The conflict-avoidance table: where the other agents are, for tie-breaking.
+///
+/// The low level asks it about every successor it generates, so it is laid out for lookups by
+/// cell: each cell's visits `(t, previous cell)` sit together in one flat vector (CSR), sorted by
+/// time, which answers both the vertex count at `(cell, t)` and the swap count of `from → to` at
+/// `t` by scanning the few visits of one cell, with no hashing.
 #[derive(Default)]
 pub(crate) struct Cat {
-    vertex: FxMap<(CellId, u32), u16>,
-    moves: FxMap<(CellId, CellId, u32), u16>,
-    /// Goal cell → (arrival time, agent) of the agent sitting there for good.
-    sitting: FxMap<CellId, (u32, usize)>,
+    /// `visits[start[c] .. start[c + 1]]` are the visits to cell `c`; empty when no path is known.
+    start: Vec<u32>,
+    /// `(t, where the agent was at t - 1)` per path step, by cell then time; a wait or `t = 0`
+    /// records the cell itself, which no swap lookup asks for.
+    visits: Vec<(u32, CellId)>,
+    /// Per cell, `(arrival time, agent)` of the agent sitting there for good (`NOBODY` if none).
+    sitting: Vec<(u32, u32)>,
 }
 
+const NOBODY: u32 = u32::MAX;
+
 impl Cat {
-    /// Records every path; [`Cat::conflicts`] later discounts the planning agent's own path.
-    pub(crate) fn new<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Cat {
+    /// Records every path on a grid of `n_cells` cells; [`Cat::conflicts`] later discounts the
+    /// planning agent's own path.
+    pub(crate) fn new<'a>(n_cells: usize, paths: impl IntoIterator<Item = &'a Path>) -> Cat {
+        let paths: Vec<&Path> = paths.into_iter().collect();
         let mut cat = Cat::default();
-        for (agent, path) in paths.into_iter().enumerate() {
-            for (t, &cell) in path.cells.iter().enumerate() {
-                *cat.vertex.entry((cell, t as u32)).or_default() += 1;
-                if t > 0 && path.cells[t - 1] != cell {
-                    *cat.moves
-                        .entry((path.cells[t - 1], cell, t as u32))
-                        .or_default() += 1;
-                }
-            }
-            cat.sitting
-                .insert(path.cells[path.cells.len() - 1], (path.arrival(), agent));
+        if paths.is_empty() {
+            return cat;
         }
+        // Counting sort by cell. Filling time-major keeps each cell's visits sorted by time.
+        let mut start = vec![0u32; n_cells + 1];
+        let mut horizon = 0;
+        for path in &paths {
+            horizon = horizon.max(path.cells.len());
+            for &cell in &path.cells {
+                start[cell.idx() + 1] += 1;
+            }
+        }
+        for c in 0..n_cells {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut visits = vec![(0, CellId(0)); start[n_cells] as usize];
+        for t in 0..horizon {
+            for path in &paths {
+                let Some(&cell) = path.cells.get(t) else {
+                    continue;
+                };
+                let previous = if t > 0 { path.cells[t - 1] } else { cell };
+                let slot = &mut fill[cell.idx()];
+                visits[*slot as usize] = (t as u32, previous);
+                *slot += 1;
+            }
+        }
+        let mut sitting = vec![(0, NOBODY); n_cells];
+        for (agent, path) in paths.iter().enumerate() {
+            sitting[path.cells[path.cells.len() - 1].idx()] = (path.arrival(), agent as u32);
+        }
+        cat.start = start;
+        cat.visits = visits;
+        cat.sitting = sitting;
         cat
+    }
+
+    /// The visits to `cell` at time `t`.
+    fn at(&self, cell: CellId, t: u32) -> &[(u32, CellId)] {
+        let (from, to) = (self.start[cell.idx()], self.start[cell.idx() + 1]);
+        let visits = &self.visits[from as usize..to as usize];
+        let first = visits.partition_point(|&(time, _)| time < t);
+        let len = visits[first..].partition_point(|&(time, _)| time == t);
+        &visits[first..first + len]
     }
 
     /// Conflicts of the move `from → to` arriving at `t` with every path but `own` (agent `agent`).
     fn conflicts(&self, agent: usize, own: Option<&Path>, from: CellId, to: CellId, t: u32) -> u32 {
-        if self.vertex.is_empty() {
+        if self.visits.is_empty() {
             return 0;
         }
         let own_at = |time: u32| own.map(|p| p.cells.get(time as usize).copied());
         let mut count = 0;
-        let here = u32::from(self.vertex.get(&(to, t)).copied().unwrap_or(0));
+        let here = self.at(to, t).len() as u32;
         count += here - u32::from(own_at(t) == Some(Some(to)));
-        if let Some(&(since, other)) = self.sitting.get(&to)
-            && other != agent
-            && t > since
-        {
+        let (since, other) = self.sitting[to.idx()];
+        if other != NOBODY && other as usize != agent && t > since {
             count += 1;
         }
         if from != to {
-            let swap = u32::from(self.moves.get(&(to, from, t)).copied().unwrap_or(0));
+            // A path that moved `to → from` arriving at `t`: at `from` at `t`, coming from `to`.
+            let swap = self
+                .at(from, t)
+                .iter()
+                .filter(|&&(_, previous)| previous == to)
+                .count() as u32;
             let own_swap = own_at(t - 1) == Some(Some(to)) && own_at(t) == Some(Some(from));
             count += swap - u32::from(own_swap);
         }

@@ -382,7 +382,7 @@ impl<'a> Cbs<'a> {
         let mut lbs = Vec::with_capacity(self.agents.len());
         for local in 0..self.agents.len() {
             let cat = if self.options.conflict_avoidance {
-                Cat::new(&planned)
+                Cat::new(self.instance.grid().n_cells(), &planned)
             } else {
                 Cat::default()
             };
@@ -646,7 +646,10 @@ impl<'a> Cbs<'a> {
             instance,
         );
         let cat = if self.options.conflict_avoidance {
-            Cat::new(state.paths.iter().map(|p| &**p))
+            Cat::new(
+                self.instance.grid().n_cells(),
+                state.paths.iter().map(|p| &**p),
+            )
         } else {
             Cat::default()
         };
