@@ -12,6 +12,7 @@
 //! with `f ≤ w · f_min` it expands the one with the fewest conflicts first, and returns a path of
 //! cost ≤ w × the agent's optimal cost together with the lower bound `f_min`.
 
+use std::cell::RefCell;
 use std::cmp::Reverse;
 use std::collections::{BTreeSet, BinaryHeap};
 
@@ -54,6 +55,9 @@ pub(crate) struct Cat {
     /// `(t, where the agent was at t - 1)` per path step, by cell then time; a wait or `t = 0`
     /// records the cell itself, which no swap lookup asks for.
     visits: Vec<(u32, CellId)>,
+    /// Per cell, bit `t % 64` set for each visit at `t`: most lookups find the bit clear and
+    /// skip the search of the cell's visits.
+    times: Vec<u64>,
     /// Per cell, `(arrival time, agent)` of the agent sitting there for good (`NOBODY` if none).
     sitting: Vec<(u32, u32)>,
 }
@@ -82,6 +86,7 @@ impl Cat {
             start[c + 1] += start[c];
         }
         let mut fill = start.clone();
+        let mut times = vec![0u64; n_cells];
         let mut visits = vec![(0, CellId(0)); start[n_cells] as usize];
         for t in 0..horizon {
             for path in &paths {
@@ -91,6 +96,7 @@ impl Cat {
                 let previous = if t > 0 { path.cells[t - 1] } else { cell };
                 let slot = &mut fill[cell.idx()];
                 visits[*slot as usize] = (t as u32, previous);
+                times[cell.idx()] |= 1 << (t % 64);
                 *slot += 1;
             }
         }
@@ -100,12 +106,16 @@ impl Cat {
         }
         cat.start = start;
         cat.visits = visits;
+        cat.times = times;
         cat.sitting = sitting;
         cat
     }
 
     /// The visits to `cell` at time `t`.
     fn at(&self, cell: CellId, t: u32) -> &[(u32, CellId)] {
+        if self.times[cell.idx()] & (1 << (t % 64)) == 0 {
+            return &[];
+        }
         let (from, to) = (self.start[cell.idx()], self.start[cell.idx() + 1]);
         let visits = &self.visits[from as usize..to as usize];
         let first = visits.partition_point(|&(time, _)| time < t);
@@ -230,31 +240,145 @@ impl Query<'_> {
     }
 }
 
+/// An open-list entry of [`find_path`], popped in the order `(f, conflicts, larger g, id)`.
+trait OpenKey: Ord + Copy {
+    /// The entry; `None` when a value does not fit the representation.
+    fn new(f: u64, conflicts: u32, g: u64, id: u32) -> Option<Self>;
+    /// The node the entry names.
+    fn id(self) -> u32;
+}
+
+/// The four fields in one `u128`, 32 bits each with `g` inverted: a heap step compares one
+/// integer instead of a four-field tuple, and an entry takes half the space.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Packed(Reverse<u128>);
+
+impl OpenKey for Packed {
+    fn new(f: u64, conflicts: u32, g: u64, id: u32) -> Option<Packed> {
+        // `g ≤ f`, so a fitting `f` makes `g` fit too.
+        let (f, g) = (u32::try_from(f).ok()?, u32::try_from(g).ok()?);
+        let word = (u128::from(f) << 96)
+            | (u128::from(conflicts) << 64)
+            | (u128::from(u32::MAX - g) << 32)
+            | u128::from(id);
+        Some(Packed(Reverse(word)))
+    }
+
+    fn id(self) -> u32 {
+        self.0.0 as u32
+    }
+}
+
+/// The same order as a tuple, for costs beyond 32 bits.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Wide(Reverse<(u64, u32, Reverse<u64>, u32)>);
+
+impl OpenKey for Wide {
+    fn new(f: u64, conflicts: u32, g: u64, id: u32) -> Option<Wide> {
+        Some(Wide(Reverse((f, conflicts, Reverse(g), id))))
+    }
+
+    fn id(self) -> u32 {
+        self.0.0.3
+    }
+}
+
+/// The buffers of [`find_path`], kept per thread between calls: CBS makes thousands of
+/// low-level searches, and growing these anew each time cost more than the search on small ones.
+#[derive(Default)]
+struct Scratch {
+    nodes: Vec<Node>,
+    best: FxMap<(CellId, u32), u32>,
+    packed: BinaryHeap<Packed>,
+    wide: BinaryHeap<Wide>,
+    children: Vec<(CellId, u32, u64, u32)>,
+}
+
+impl Scratch {
+    fn reset(&mut self) {
+        self.nodes.clear();
+        self.packed.clear();
+        self.wide.clear();
+        // Clearing a hash map writes all of its control bytes: after a search that used a
+        // small part of a large map, starting afresh is cheaper than clearing it each time.
+        if self.best.capacity() > 1 << 16 && self.best.len() * 8 < self.best.capacity() {
+            self.best = FxMap::default();
+        } else {
+            self.best.clear();
+        }
+    }
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
 /// The cost-optimal path under `query`'s constraints with the fewest CAT conflicts among them;
 /// `None` when the constraints cannot be met. `expansions` counts expanded states.
 pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path> {
-    let mut nodes = vec![query.root()?];
-    let mut best: FxMap<(CellId, u32), u32> = FxMap::default();
-    let mut open = BinaryHeap::new();
-    let h0 = query.h(nodes[0].cell, 0)?;
-    best.insert(query.key(nodes[0].cell, 0), 0);
-    open.push(Reverse((h0, 0u32, Reverse(0u64), 0u32)));
-    // Reused by every expansion: at most five successors.
-    let mut children = Vec::with_capacity(5);
-    while let Some(Reverse((_, _, _, idx))) = open.pop() {
+    SCRATCH.with_borrow_mut(|scratch| {
+        let mut expanded = 0;
+        let mut open = std::mem::take(&mut scratch.packed);
+        let found = search(query, scratch, &mut open, &mut expanded);
+        scratch.packed = open;
+        let found = found.unwrap_or_else(|| {
+            // A cost beyond 32 bits: search again with the wide entries (same order).
+            expanded = 0;
+            scratch.reset();
+            let mut open = std::mem::take(&mut scratch.wide);
+            let found = search(query, scratch, &mut open, &mut expanded);
+            scratch.wide = open;
+            found.flatten()
+        });
+        *expansions += expanded;
+        scratch.reset();
+        found
+    })
+}
+
+/// [`find_path`] with open-list entries `K`; `None` when a value does not fit `K`.
+fn search<K: OpenKey>(
+    query: &Query<'_>,
+    scratch: &mut Scratch,
+    open: &mut BinaryHeap<K>,
+    expansions: &mut u64,
+) -> Option<Option<Path>> {
+    let Scratch {
+        nodes,
+        best,
+        children,
+        ..
+    } = scratch;
+    // Normally left empty by the last call's reset; not after a panic in it.
+    nodes.clear();
+    open.clear();
+    if !best.is_empty() {
+        best.clear();
+    }
+    let Some(root) = query.root() else {
+        return Some(None);
+    };
+    let Some(h0) = query.h(root.cell, 0) else {
+        return Some(None);
+    };
+    best.insert(query.key(root.cell, 0), 0);
+    nodes.push(root);
+    open.push(K::new(h0, 0, 0, 0)?);
+    while let Some(entry) = open.pop() {
+        let idx = entry.id();
         let node = &nodes[idx as usize];
         if best.get(&query.key(node.cell, node.t)) != Some(&idx) {
             continue;
         }
         if query.is_final(node.cell, node.t) {
-            return Some(query.path(&nodes, idx));
+            return Some(Some(query.path(nodes, idx)));
         }
         *expansions += 1;
         children.clear();
         query.successors(node, |cell, t, g, conflicts| {
             children.push((cell, t, g, conflicts))
         });
-        for &(cell, t, g, conflicts) in &children {
+        for &(cell, t, g, conflicts) in children.iter() {
             let Some(h) = query.h(cell, t) else { continue };
             let key = query.key(cell, t);
             if let Some(&old) = best.get(&key) {
@@ -272,10 +396,10 @@ pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path>
                 parent: idx,
             });
             best.insert(key, child);
-            open.push(Reverse((g + h, conflicts, Reverse(g), child)));
+            open.push(K::new(g + h, conflicts, g, child)?);
         }
     }
-    None
+    Some(None)
 }
 
 /// A path of cost ≤ `w` × the optimal cost under `query`'s constraints, found by focal search
