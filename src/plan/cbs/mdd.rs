@@ -72,8 +72,12 @@ impl Mdd {
                 .h(agent, to)
                 .map(|h| h.max(u64::from(table.earliest_finish().saturating_sub(t)) * step))
         };
-        let mut forward: Vec<FxMap<CellId, u64>> = vec![FxMap::default(); horizon + 1];
-        forward[0].insert(start, 0);
+        // `forward[t]`: the reachable states at `t` by cell, each at its cheapest cost. A layer
+        // is a sorted vector, deduplicated through `slot` (cell → index in the layer being
+        // built), which costs far less than a hash map per layer.
+        let mut forward: Vec<Vec<(CellId, u64)>> = vec![Vec::new(); horizon + 1];
+        forward[0].push((start, 0));
+        let mut slot = vec![u32::MAX; grid.n_cells()];
         let mut n_states = 1;
         for t in 0..horizon {
             if n_states > STATE_LIMIT {
@@ -81,13 +85,12 @@ impl Mdd {
             }
             let (done, rest) = forward.split_at_mut(t + 1);
             let (layer, next) = (&done[t], &mut rest[0]);
-            let mut cells: Vec<(CellId, u64)> = layer.iter().map(|(&c, &g)| (c, g)).collect();
-            cells.sort_unstable();
-            for (cell, g) in cells {
-                let nt = t as u32 + 1;
-                if table.finish_by().is_some_and(|f| nt > f) {
-                    continue;
-                }
+            let nt = t as u32 + 1;
+            if table.finish_by().is_some_and(|f| nt > f) {
+                continue;
+            }
+            next.reserve(layer.len() + 4);
+            for &(cell, g) in layer.iter() {
                 for &to in grid.neighbours(cell).iter().chain(std::iter::once(&cell)) {
                     if !table.vertex_ok(to, nt) || !table.edge_ok(cell, to, nt) {
                         continue;
@@ -96,21 +99,31 @@ impl Mdd {
                     if bound(to, nt).is_none_or(|h| ng + h > cost) {
                         continue;
                     }
-                    let entry = next.entry(to).or_insert_with(|| {
-                        n_states += 1;
-                        u64::MAX
-                    });
-                    *entry = (*entry).min(ng);
+                    match slot[to.idx()] {
+                        u32::MAX => {
+                            slot[to.idx()] = next.len() as u32;
+                            next.push((to, ng));
+                            n_states += 1;
+                        }
+                        at => {
+                            let entry = &mut next[at as usize].1;
+                            *entry = (*entry).min(ng);
+                        }
+                    }
                 }
             }
+            for &(cell, _) in next.iter() {
+                slot[cell.idx()] = u32::MAX;
+            }
+            next.sort_unstable_by_key(|&(cell, _)| cell);
         }
         // Backward: a state is kept if it ends an optimal path or steps into a kept state at
-        // exactly the kept state's cheapest cost.
+        // exactly the kept state's cheapest cost (kept states carry their forward cost).
         let mut levels: Vec<Vec<State>> = vec![Vec::new(); horizon + 1];
         let mut first_arrival = u32::MAX;
         for t in (0..=horizon).rev() {
             let mut kept = Vec::new();
-            for (&cell, &g) in &forward[t] {
+            for &(cell, g) in &forward[t] {
                 let ends = cell == goal && g == cost && table.can_finish(t as u32);
                 let continues = t < horizon
                     && grid
@@ -119,9 +132,11 @@ impl Mdd {
                         .chain(std::iter::once(&cell))
                         .any(|&to| {
                             table.edge_ok(cell, to, t as u32 + 1)
-                                && levels[t + 1].binary_search_by_key(&to, |s| s.cell).is_ok()
-                                && forward[t + 1].get(&to)
-                                    == Some(&(g + priority * grid.free_cost(to)))
+                                && levels[t + 1]
+                                    .binary_search_by_key(&to, |s| s.cell)
+                                    .is_ok_and(|i| {
+                                        levels[t + 1][i].g == g + priority * grid.free_cost(to)
+                                    })
                         });
                 if ends {
                     first_arrival = t as u32;
@@ -130,7 +145,7 @@ impl Mdd {
                     kept.push(State { cell, g, ends });
                 }
             }
-            kept.sort_unstable_by_key(|s| s.cell);
+            // `forward[t]` is sorted by cell, so `kept` is too.
             levels[t] = kept;
         }
         while levels.last().is_some_and(Vec::is_empty) {
