@@ -283,12 +283,56 @@ impl OpenKey for Wide {
     }
 }
 
+/// The closed map of [`find_path`]: a state's key → the node holding its best `(g, conflicts)`.
+trait Closed {
+    fn get(&self, key: (CellId, u32)) -> Option<u32>;
+    fn insert(&mut self, key: (CellId, u32), node: u32);
+}
+
+/// Slots a dense closed map may use (8 bytes each, kept per thread).
+const DENSE_SLOTS: usize = 1 << 20;
+
+/// A closed map for small state spaces: one slot per `(cell, t ≤ latest + 1)`, valid only when it
+/// bears the current search's stamp, so nothing needs clearing between searches.
+struct Dense<'a> {
+    slots: &'a mut [(u32, u32)],
+    width: usize,
+    stamp: u32,
+}
+
+impl Closed for Dense<'_> {
+    fn get(&self, (cell, t): (CellId, u32)) -> Option<u32> {
+        let (stamp, node) = self.slots[cell.idx() * self.width + t as usize];
+        (stamp == self.stamp).then_some(node)
+    }
+
+    fn insert(&mut self, (cell, t): (CellId, u32), node: u32) {
+        self.slots[cell.idx() * self.width + t as usize] = (self.stamp, node);
+    }
+}
+
+/// A hash map, when the state space is too large for [`Dense`].
+struct Sparse<'a>(&'a mut FxMap<(CellId, u32), u32>);
+
+impl Closed for Sparse<'_> {
+    fn get(&self, key: (CellId, u32)) -> Option<u32> {
+        self.0.get(&key).copied()
+    }
+
+    fn insert(&mut self, key: (CellId, u32), node: u32) {
+        self.0.insert(key, node);
+    }
+}
+
 /// The buffers of [`find_path`], kept per thread between calls: CBS makes thousands of
 /// low-level searches, and growing these anew each time cost more than the search on small ones.
 #[derive(Default)]
 struct Scratch {
     nodes: Vec<Node>,
     best: FxMap<(CellId, u32), u32>,
+    dense: Vec<(u32, u32)>,
+    /// The stamp of the last search that used `dense`.
+    stamp: u32,
     packed: BinaryHeap<Packed>,
     wide: BinaryHeap<Wide>,
     children: Vec<(CellId, u32, u64, u32)>,
@@ -303,9 +347,66 @@ impl Scratch {
         // small part of a large map, starting afresh is cheaper than clearing it each time.
         if self.best.capacity() > 1 << 16 && self.best.len() * 8 < self.best.capacity() {
             self.best = FxMap::default();
-        } else {
+        } else if !self.best.is_empty() {
             self.best.clear();
         }
+    }
+
+    /// One search with open-list entries `K`, on the dense closed map when the state space
+    /// (`n_cells` × the time steps told apart) fits it.
+    fn search<K: OpenKey>(
+        &mut self,
+        query: &Query<'_>,
+        open: &mut BinaryHeap<K>,
+        expansions: &mut u64,
+    ) -> Option<Option<Path>> {
+        // Normally left empty by the last call's reset; not after a panic in it, nor on the
+        // second attempt.
+        self.nodes.clear();
+        open.clear();
+        if !self.best.is_empty() {
+            self.best.clear();
+        }
+        let width = query.table.latest() as usize + 2;
+        let slots = query
+            .instance
+            .grid()
+            .n_cells()
+            .checked_mul(width)
+            .filter(|&n| n <= DENSE_SLOTS);
+        let Some(slots) = slots else {
+            let closed = &mut Sparse(&mut self.best);
+            return search(
+                query,
+                &mut self.nodes,
+                &mut self.children,
+                open,
+                closed,
+                expansions,
+            );
+        };
+        if self.dense.len() < slots {
+            self.dense.resize(slots, (0, 0));
+        }
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            // Every slot bears an old stamp; after 2³² searches one could match again.
+            self.dense.fill((0, 0));
+            self.stamp = 1;
+        }
+        let closed = &mut Dense {
+            slots: &mut self.dense[..slots],
+            width,
+            stamp: self.stamp,
+        };
+        search(
+            query,
+            &mut self.nodes,
+            &mut self.children,
+            open,
+            closed,
+            expansions,
+        )
     }
 }
 
@@ -319,14 +420,13 @@ pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path>
     SCRATCH.with_borrow_mut(|scratch| {
         let mut expanded = 0;
         let mut open = std::mem::take(&mut scratch.packed);
-        let found = search(query, scratch, &mut open, &mut expanded);
+        let found = scratch.search(query, &mut open, &mut expanded);
         scratch.packed = open;
         let found = found.unwrap_or_else(|| {
             // A cost beyond 32 bits: search again with the wide entries (same order).
             expanded = 0;
-            scratch.reset();
             let mut open = std::mem::take(&mut scratch.wide);
-            let found = search(query, scratch, &mut open, &mut expanded);
+            let found = scratch.search(query, &mut open, &mut expanded);
             scratch.wide = open;
             found.flatten()
         });
@@ -336,25 +436,16 @@ pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path>
     })
 }
 
-/// [`find_path`] with open-list entries `K`; `None` when a value does not fit `K`.
-fn search<K: OpenKey>(
+/// [`find_path`] with open-list entries `K` and closed map `C`; `None` when a value does not
+/// fit `K`.
+fn search<K: OpenKey, C: Closed>(
     query: &Query<'_>,
-    scratch: &mut Scratch,
+    nodes: &mut Vec<Node>,
+    children: &mut Vec<(CellId, u32, u64, u32)>,
     open: &mut BinaryHeap<K>,
+    best: &mut C,
     expansions: &mut u64,
 ) -> Option<Option<Path>> {
-    let Scratch {
-        nodes,
-        best,
-        children,
-        ..
-    } = scratch;
-    // Normally left empty by the last call's reset; not after a panic in it.
-    nodes.clear();
-    open.clear();
-    if !best.is_empty() {
-        best.clear();
-    }
     let Some(root) = query.root() else {
         return Some(None);
     };
@@ -367,7 +458,7 @@ fn search<K: OpenKey>(
     while let Some(entry) = open.pop() {
         let idx = entry.id();
         let node = &nodes[idx as usize];
-        if best.get(&query.key(node.cell, node.t)) != Some(&idx) {
+        if best.get(query.key(node.cell, node.t)) != Some(idx) {
             continue;
         }
         if query.is_final(node.cell, node.t) {
@@ -381,7 +472,7 @@ fn search<K: OpenKey>(
         for &(cell, t, g, conflicts) in children.iter() {
             let Some(h) = query.h(cell, t) else { continue };
             let key = query.key(cell, t);
-            if let Some(&old) = best.get(&key) {
+            if let Some(old) = best.get(key) {
                 let old = &nodes[old as usize];
                 if (old.g, old.conflicts) <= (g, conflicts) {
                     continue;
