@@ -182,7 +182,12 @@ impl Query<'_> {
     /// below a late goal constraint.
     pub(crate) fn h(&self, cell: CellId, t: u32) -> Option<u64> {
         let h = self.instance.h(self.agent, cell)?;
-        let wait = u64::from(self.table.earliest_finish().saturating_sub(t));
+        let earliest = self.table.earliest_finish();
+        if earliest <= t {
+            // Nothing to wait for (the common case): the raise below would be 0.
+            return Some(h);
+        }
+        let wait = u64::from(earliest - t);
         Some(h.max(
             wait * self.instance.priority(self.agent) * u64::from(self.instance.grid().min_cost()),
         ))
