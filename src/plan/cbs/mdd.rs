@@ -11,7 +11,6 @@
 //! put the agent in `cell` at `t`, or on the move `from → to` at `t`?
 
 use crate::plan::constraints::ConstraintTable;
-use crate::plan::hash::FxMap;
 use crate::plan::{CellId, Grid, Instance};
 
 /// States an MDD may hold before it gives up (keeps memory and time bounded when a late goal
@@ -202,14 +201,15 @@ impl Mdd {
         };
         // Sitting at the goal from the final arrival `t` on must stay clear too.
         let may_end = |t: u32| forbidden.iter().all(|&(c, _, to)| c != self.goal || to < t);
-        // Cell → cheapest cost of the states reached at the current level.
-        let mut reached: FxMap<CellId, (u64, bool)> = self.levels[0]
+        // The states reached at the current level: a subset of the level, so sorted by cell
+        // (a binary search finds a cell, where a hash map per level cost a third of a run).
+        let mut reached: Vec<State> = self.levels[0]
             .iter()
             .filter(|s| !banned(s.cell, 0))
-            .map(|s| (s.cell, (s.g, s.ends)))
+            .copied()
             .collect();
         for t in 0..self.levels.len() {
-            if reached.values().any(|&(_, ends)| ends) && may_end(t as u32) {
+            if reached.iter().any(|s| s.ends) && may_end(t as u32) {
                 return true;
             }
             let Some(next) = self.levels.get(t + 1) else {
@@ -227,11 +227,11 @@ impl Mdd {
                             .chain(std::iter::once(&n.cell))
                             .any(|from| {
                                 reached
-                                    .get(from)
-                                    .is_some_and(|&(g, _)| g + step(n.cell) == n.g)
+                                    .binary_search_by_key(from, |s| s.cell)
+                                    .is_ok_and(|i| reached[i].g + step(n.cell) == n.g)
                             })
                 })
-                .map(|n| (n.cell, (n.g, n.ends)))
+                .copied()
                 .collect();
             if reached.is_empty() {
                 return false;
