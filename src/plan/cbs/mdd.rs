@@ -194,10 +194,15 @@ impl Mdd {
         if !self.complete || self.levels.is_empty() {
             return true;
         }
+        // Bit `cell % 64` of each forbidden cell: most states are in none, and skip the scan.
+        let mask = forbidden
+            .iter()
+            .fold(0u64, |m, &(c, _, _)| m | 1 << (c.0 % 64));
         let banned = |cell: CellId, t: u32| {
-            forbidden
-                .iter()
-                .any(|&(c, from, to)| c == cell && (from..=to).contains(&t))
+            mask & (1 << (cell.0 % 64)) != 0
+                && forbidden
+                    .iter()
+                    .any(|&(c, from, to)| c == cell && (from..=to).contains(&t))
         };
         // Sitting at the goal from the final arrival `t` on must stay clear too.
         let may_end = |t: u32| forbidden.iter().all(|&(c, _, to)| c != self.goal || to < t);
