@@ -12,6 +12,7 @@
 //! with `f ≤ w · f_min` it expands the one with the fewest conflicts first, and returns a path of
 //! cost ≤ w × the agent's optimal cost together with the lower bound `f_min`.
 
+use std::cell::RefCell;
 use std::cmp::Reverse;
 use std::collections::{BTreeSet, BinaryHeap};
 
@@ -42,50 +43,106 @@ impl Path {
 }
 
 /// The conflict-avoidance table: where the other agents are, for tie-breaking.
+///
+/// The low level asks it about every successor it generates, so it is laid out for lookups by
+/// cell: each cell's visits `(t, previous cell)` sit together in one flat vector (CSR), sorted by
+/// time, which answers both the vertex count at `(cell, t)` and the swap count of `from → to` at
+/// `t` by scanning the few visits of one cell, with no hashing.
 #[derive(Default)]
 pub(crate) struct Cat {
-    vertex: FxMap<(CellId, u32), u16>,
-    moves: FxMap<(CellId, CellId, u32), u16>,
-    /// Goal cell → (arrival time, agent) of the agent sitting there for good.
-    sitting: FxMap<CellId, (u32, usize)>,
+    /// `visits[start[c] .. start[c + 1]]` are the visits to cell `c`; empty when no path is known.
+    start: Vec<u32>,
+    /// `(t, where the agent was at t - 1)` per path step, by cell then time; a wait or `t = 0`
+    /// records the cell itself, which no swap lookup asks for.
+    visits: Vec<(u32, CellId)>,
+    /// Per cell, bit `t % 64` set for each visit at `t`: most lookups find the bit clear and
+    /// skip the search of the cell's visits.
+    times: Vec<u64>,
+    /// Per cell, `(arrival time, agent)` of the agent sitting there for good (`NOBODY` if none).
+    sitting: Vec<(u32, u32)>,
 }
 
+const NOBODY: u32 = u32::MAX;
+
 impl Cat {
-    /// Records every path; [`Cat::conflicts`] later discounts the planning agent's own path.
-    pub(crate) fn new<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Cat {
+    /// Records every path on a grid of `n_cells` cells; [`Cat::conflicts`] later discounts the
+    /// planning agent's own path.
+    pub(crate) fn new<'a>(n_cells: usize, paths: impl IntoIterator<Item = &'a Path>) -> Cat {
+        let paths: Vec<&Path> = paths.into_iter().collect();
         let mut cat = Cat::default();
-        for (agent, path) in paths.into_iter().enumerate() {
-            for (t, &cell) in path.cells.iter().enumerate() {
-                *cat.vertex.entry((cell, t as u32)).or_default() += 1;
-                if t > 0 && path.cells[t - 1] != cell {
-                    *cat.moves
-                        .entry((path.cells[t - 1], cell, t as u32))
-                        .or_default() += 1;
-                }
-            }
-            cat.sitting
-                .insert(path.cells[path.cells.len() - 1], (path.arrival(), agent));
+        if paths.is_empty() {
+            return cat;
         }
+        // Counting sort by cell. Filling time-major keeps each cell's visits sorted by time.
+        let mut start = vec![0u32; n_cells + 1];
+        let mut horizon = 0;
+        for path in &paths {
+            horizon = horizon.max(path.cells.len());
+            for &cell in &path.cells {
+                start[cell.idx() + 1] += 1;
+            }
+        }
+        for c in 0..n_cells {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut times = vec![0u64; n_cells];
+        let mut visits = vec![(0, CellId(0)); start[n_cells] as usize];
+        for t in 0..horizon {
+            for path in &paths {
+                let Some(&cell) = path.cells.get(t) else {
+                    continue;
+                };
+                let previous = if t > 0 { path.cells[t - 1] } else { cell };
+                let slot = &mut fill[cell.idx()];
+                visits[*slot as usize] = (t as u32, previous);
+                times[cell.idx()] |= 1 << (t % 64);
+                *slot += 1;
+            }
+        }
+        let mut sitting = vec![(0, NOBODY); n_cells];
+        for (agent, path) in paths.iter().enumerate() {
+            sitting[path.cells[path.cells.len() - 1].idx()] = (path.arrival(), agent as u32);
+        }
+        cat.start = start;
+        cat.visits = visits;
+        cat.times = times;
+        cat.sitting = sitting;
         cat
+    }
+
+    /// The visits to `cell` at time `t`.
+    fn at(&self, cell: CellId, t: u32) -> &[(u32, CellId)] {
+        if self.times[cell.idx()] & (1 << (t % 64)) == 0 {
+            return &[];
+        }
+        let (from, to) = (self.start[cell.idx()], self.start[cell.idx() + 1]);
+        let visits = &self.visits[from as usize..to as usize];
+        let first = visits.partition_point(|&(time, _)| time < t);
+        let len = visits[first..].partition_point(|&(time, _)| time == t);
+        &visits[first..first + len]
     }
 
     /// Conflicts of the move `from → to` arriving at `t` with every path but `own` (agent `agent`).
     fn conflicts(&self, agent: usize, own: Option<&Path>, from: CellId, to: CellId, t: u32) -> u32 {
-        if self.vertex.is_empty() {
+        if self.visits.is_empty() {
             return 0;
         }
         let own_at = |time: u32| own.map(|p| p.cells.get(time as usize).copied());
         let mut count = 0;
-        let here = u32::from(self.vertex.get(&(to, t)).copied().unwrap_or(0));
+        let here = self.at(to, t).len() as u32;
         count += here - u32::from(own_at(t) == Some(Some(to)));
-        if let Some(&(since, other)) = self.sitting.get(&to)
-            && other != agent
-            && t > since
-        {
+        let (since, other) = self.sitting[to.idx()];
+        if other != NOBODY && other as usize != agent && t > since {
             count += 1;
         }
         if from != to {
-            let swap = u32::from(self.moves.get(&(to, from, t)).copied().unwrap_or(0));
+            // A path that moved `to → from` arriving at `t`: at `from` at `t`, coming from `to`.
+            let swap = self
+                .at(from, t)
+                .iter()
+                .filter(|&&(_, previous)| previous == to)
+                .count() as u32;
             let own_swap = own_at(t - 1) == Some(Some(to)) && own_at(t) == Some(Some(from));
             count += swap - u32::from(own_swap);
         }
@@ -125,7 +182,12 @@ impl Query<'_> {
     /// below a late goal constraint.
     pub(crate) fn h(&self, cell: CellId, t: u32) -> Option<u64> {
         let h = self.instance.h(self.agent, cell)?;
-        let wait = u64::from(self.table.earliest_finish().saturating_sub(t));
+        let earliest = self.table.earliest_finish();
+        if earliest <= t {
+            // Nothing to wait for (the common case): the raise below would be 0.
+            return Some(h);
+        }
+        let wait = u64::from(earliest - t);
         Some(h.max(
             wait * self.instance.priority(self.agent) * u64::from(self.instance.grid().min_cost()),
         ))
@@ -183,34 +245,239 @@ impl Query<'_> {
     }
 }
 
+/// An open-list entry of [`find_path`], popped in the order `(f, conflicts, larger g, id)`.
+trait OpenKey: Ord + Copy {
+    /// The entry; `None` when a value does not fit the representation.
+    fn new(f: u64, conflicts: u32, g: u64, id: u32) -> Option<Self>;
+    /// The node the entry names.
+    fn id(self) -> u32;
+}
+
+/// The four fields in one `u128`, 32 bits each with `g` inverted: a heap step compares one
+/// integer instead of a four-field tuple, and an entry takes half the space.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Packed(Reverse<u128>);
+
+impl OpenKey for Packed {
+    fn new(f: u64, conflicts: u32, g: u64, id: u32) -> Option<Packed> {
+        // `g ≤ f`, so a fitting `f` makes `g` fit too.
+        let (f, g) = (u32::try_from(f).ok()?, u32::try_from(g).ok()?);
+        let word = (u128::from(f) << 96)
+            | (u128::from(conflicts) << 64)
+            | (u128::from(u32::MAX - g) << 32)
+            | u128::from(id);
+        Some(Packed(Reverse(word)))
+    }
+
+    fn id(self) -> u32 {
+        self.0.0 as u32
+    }
+}
+
+/// The same order as a tuple, for costs beyond 32 bits.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Wide(Reverse<(u64, u32, Reverse<u64>, u32)>);
+
+impl OpenKey for Wide {
+    fn new(f: u64, conflicts: u32, g: u64, id: u32) -> Option<Wide> {
+        Some(Wide(Reverse((f, conflicts, Reverse(g), id))))
+    }
+
+    fn id(self) -> u32 {
+        self.0.0.3
+    }
+}
+
+/// The closed map of [`find_path`]: a state's key → the node holding its best `(g, conflicts)`.
+trait Closed {
+    fn get(&self, key: (CellId, u32)) -> Option<u32>;
+    fn insert(&mut self, key: (CellId, u32), node: u32);
+}
+
+/// Slots a dense closed map may use (8 bytes each, kept per thread).
+const DENSE_SLOTS: usize = 1 << 20;
+
+/// A closed map for small state spaces: one slot per `(cell, t ≤ latest + 1)`, valid only when it
+/// bears the current search's stamp, so nothing needs clearing between searches.
+struct Dense<'a> {
+    slots: &'a mut [(u32, u32)],
+    width: usize,
+    stamp: u32,
+}
+
+impl Closed for Dense<'_> {
+    fn get(&self, (cell, t): (CellId, u32)) -> Option<u32> {
+        let (stamp, node) = self.slots[cell.idx() * self.width + t as usize];
+        (stamp == self.stamp).then_some(node)
+    }
+
+    fn insert(&mut self, (cell, t): (CellId, u32), node: u32) {
+        self.slots[cell.idx() * self.width + t as usize] = (self.stamp, node);
+    }
+}
+
+/// A hash map, when the state space is too large for [`Dense`].
+struct Sparse<'a>(&'a mut FxMap<(CellId, u32), u32>);
+
+impl Closed for Sparse<'_> {
+    fn get(&self, key: (CellId, u32)) -> Option<u32> {
+        self.0.get(&key).copied()
+    }
+
+    fn insert(&mut self, key: (CellId, u32), node: u32) {
+        self.0.insert(key, node);
+    }
+}
+
+/// The buffers of [`find_path`], kept per thread between calls: CBS makes thousands of
+/// low-level searches, and growing these anew each time cost more than the search on small ones.
+#[derive(Default)]
+struct Scratch {
+    nodes: Vec<Node>,
+    best: FxMap<(CellId, u32), u32>,
+    dense: Vec<(u32, u32)>,
+    /// The stamp of the last search that used `dense`.
+    stamp: u32,
+    packed: BinaryHeap<Packed>,
+    wide: BinaryHeap<Wide>,
+    children: Vec<(CellId, u32, u64, u32)>,
+}
+
+impl Scratch {
+    fn reset(&mut self) {
+        self.nodes.clear();
+        self.packed.clear();
+        self.wide.clear();
+        // Clearing a hash map writes all of its control bytes: after a search that used a
+        // small part of a large map, starting afresh is cheaper than clearing it each time.
+        if self.best.capacity() > 1 << 16 && self.best.len() * 8 < self.best.capacity() {
+            self.best = FxMap::default();
+        } else if !self.best.is_empty() {
+            self.best.clear();
+        }
+    }
+
+    /// One search with open-list entries `K`, on the dense closed map when the state space
+    /// (`n_cells` × the time steps told apart) fits it.
+    fn search<K: OpenKey>(
+        &mut self,
+        query: &Query<'_>,
+        open: &mut BinaryHeap<K>,
+        expansions: &mut u64,
+    ) -> Option<Option<Path>> {
+        // Normally left empty by the last call's reset; not after a panic in it, nor on the
+        // second attempt.
+        self.nodes.clear();
+        open.clear();
+        if !self.best.is_empty() {
+            self.best.clear();
+        }
+        let width = query.table.latest() as usize + 2;
+        let slots = query
+            .instance
+            .grid()
+            .n_cells()
+            .checked_mul(width)
+            .filter(|&n| n <= DENSE_SLOTS);
+        let Some(slots) = slots else {
+            let closed = &mut Sparse(&mut self.best);
+            return search(
+                query,
+                &mut self.nodes,
+                &mut self.children,
+                open,
+                closed,
+                expansions,
+            );
+        };
+        if self.dense.len() < slots {
+            self.dense.resize(slots, (0, 0));
+        }
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            // Every slot bears an old stamp; after 2³² searches one could match again.
+            self.dense.fill((0, 0));
+            self.stamp = 1;
+        }
+        let closed = &mut Dense {
+            slots: &mut self.dense[..slots],
+            width,
+            stamp: self.stamp,
+        };
+        search(
+            query,
+            &mut self.nodes,
+            &mut self.children,
+            open,
+            closed,
+            expansions,
+        )
+    }
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
 /// The cost-optimal path under `query`'s constraints with the fewest CAT conflicts among them;
 /// `None` when the constraints cannot be met. `expansions` counts expanded states.
 pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path> {
-    let mut nodes = vec![query.root()?];
-    let mut best: FxMap<(CellId, u32), u32> = FxMap::default();
-    let mut open = BinaryHeap::new();
-    let h0 = query.h(nodes[0].cell, 0)?;
-    best.insert(query.key(nodes[0].cell, 0), 0);
-    open.push(Reverse((h0, 0u32, Reverse(0u64), 0u32)));
-    // Reused by every expansion: at most five successors.
-    let mut children = Vec::with_capacity(5);
-    while let Some(Reverse((_, _, _, idx))) = open.pop() {
+    SCRATCH.with_borrow_mut(|scratch| {
+        let mut expanded = 0;
+        let mut open = std::mem::take(&mut scratch.packed);
+        let found = scratch.search(query, &mut open, &mut expanded);
+        scratch.packed = open;
+        let found = found.unwrap_or_else(|| {
+            // A cost beyond 32 bits: search again with the wide entries (same order).
+            expanded = 0;
+            let mut open = std::mem::take(&mut scratch.wide);
+            let found = scratch.search(query, &mut open, &mut expanded);
+            scratch.wide = open;
+            found.flatten()
+        });
+        *expansions += expanded;
+        scratch.reset();
+        found
+    })
+}
+
+/// [`find_path`] with open-list entries `K` and closed map `C`; `None` when a value does not
+/// fit `K`.
+fn search<K: OpenKey, C: Closed>(
+    query: &Query<'_>,
+    nodes: &mut Vec<Node>,
+    children: &mut Vec<(CellId, u32, u64, u32)>,
+    open: &mut BinaryHeap<K>,
+    best: &mut C,
+    expansions: &mut u64,
+) -> Option<Option<Path>> {
+    let Some(root) = query.root() else {
+        return Some(None);
+    };
+    let Some(h0) = query.h(root.cell, 0) else {
+        return Some(None);
+    };
+    best.insert(query.key(root.cell, 0), 0);
+    nodes.push(root);
+    open.push(K::new(h0, 0, 0, 0)?);
+    while let Some(entry) = open.pop() {
+        let idx = entry.id();
         let node = &nodes[idx as usize];
-        if best.get(&query.key(node.cell, node.t)) != Some(&idx) {
+        if best.get(query.key(node.cell, node.t)) != Some(idx) {
             continue;
         }
         if query.is_final(node.cell, node.t) {
-            return Some(query.path(&nodes, idx));
+            return Some(Some(query.path(nodes, idx)));
         }
         *expansions += 1;
         children.clear();
         query.successors(node, |cell, t, g, conflicts| {
             children.push((cell, t, g, conflicts))
         });
-        for &(cell, t, g, conflicts) in &children {
+        for &(cell, t, g, conflicts) in children.iter() {
             let Some(h) = query.h(cell, t) else { continue };
             let key = query.key(cell, t);
-            if let Some(&old) = best.get(&key) {
+            if let Some(old) = best.get(key) {
                 let old = &nodes[old as usize];
                 if (old.g, old.conflicts) <= (g, conflicts) {
                     continue;
@@ -225,10 +492,10 @@ pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path>
                 parent: idx,
             });
             best.insert(key, child);
-            open.push(Reverse((g + h, conflicts, Reverse(g), child)));
+            open.push(K::new(g + h, conflicts, g, child)?);
         }
     }
-    None
+    Some(None)
 }
 
 /// A path of cost ≤ `w` × the optimal cost under `query`'s constraints, found by focal search
