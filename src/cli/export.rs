@@ -55,14 +55,7 @@ struct ExportSummary {
 /// Runs `sitefleet export`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     let dir = &args.dir;
-    let grid_path = dir.join("grid.json");
-    if !grid_path.is_file() {
-        return Err(Failure::bad_input(anyhow!(
-            "no {} (run `sitefleet import SITE.ifc --out {}` first)",
-            grid_path.display(),
-            dir.display()
-        )));
-    }
+    let grid_path = super::grid_file(dir)?;
     let plan = PlanFile::load(&dir.join(PLAN_FILE)).map_err(failure)?;
     let fleet_path = args
         .fleet

@@ -95,6 +95,20 @@ impl Failure {
     }
 }
 
+/// `dir/grid.json`, the import stage's output that every later stage reads; a bad-input failure
+/// saying how to make it when it is missing.
+fn grid_file(dir: &std::path::Path) -> Result<std::path::PathBuf, Failure> {
+    let path = dir.join("grid.json");
+    if path.is_file() {
+        return Ok(path);
+    }
+    Err(Failure::bad_input(anyhow::anyhow!(
+        "no {} (run `sitefleet import SITE.ifc --out {}` first)",
+        path.display(),
+        dir.display()
+    )))
+}
+
 /// Runs the parsed command line and returns the process exit code; errors are printed to stderr.
 pub fn run(cli: Cli) -> ExitCode {
     progress::set_verbosity(cli.verbose, cli.quiet);

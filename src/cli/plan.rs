@@ -150,14 +150,7 @@ pub(super) struct Stage {
 impl Stage {
     /// Reads `dir/grid.json` and the fleet at `fleet_path`, and builds the planning instance.
     pub(super) fn load(dir: &Path, fleet_path: &Path) -> Result<Stage, Failure> {
-        let grid_path = dir.join("grid.json");
-        if !grid_path.is_file() {
-            return Err(Failure::bad_input(anyhow!(
-                "no {} (run `sitefleet import SITE.ifc --out {}` first)",
-                grid_path.display(),
-                dir.display()
-            )));
-        }
+        let grid_path = super::grid_file(dir)?;
         pipeline::fleet_file(Some(fleet_path), dir).map_err(failure)?;
         let grid = site::load_grid_json(&grid_path).map_err(Failure::bad_input)?;
         let fleet = Fleet::load(fleet_path).map_err(Failure::bad_input)?;
