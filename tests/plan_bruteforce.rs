@@ -349,6 +349,21 @@ proptest! {
             Budget::MustSolve,
         )?;
     }
+
+    // The incumbent taken before the first expansion: CBS may only return it once its lower
+    // bound proves it optimal (plain CBS, whose bound rises slowest, too), or within the bound.
+    #[test]
+    fn an_incumbent_from_the_start_keeps_the_search_optimal(case in case(), plain in any::<bool>()) {
+        let base = if plain { Options::plain() } else { Options::default() };
+        let options = Options { incumbent_after: Some(0), ..base };
+        check(&case, &options, 1.0, Budget::MayHalt)?;
+    }
+
+    #[test]
+    fn an_incumbent_from_the_start_keeps_focal_search_within_its_bound(case in case()) {
+        let options = Options { incumbent_after: Some(0), ..Options::default() };
+        check(&case, &options.with_suboptimality(1.5), 1.5, Budget::MustSolve)?;
+    }
 }
 
 proptest! {
@@ -380,6 +395,26 @@ proptest! {
             Budget::MayHalt,
         )?;
     }
+}
+
+/// Two agents that must pass each other through one side pocket, and a third one apart (so that
+/// WDG weighs the pair exactly): the root's bound is the optimum, so an incumbent asked for at
+/// once ends the search before any expansion, and the returned plan, which `solve_hand_made`
+/// checks against the brute force, is that incumbent.
+#[test]
+fn an_optimal_incumbent_ends_the_search_at_the_root() {
+    let map = ".#..#.\n....#.";
+    let agents = [((0, 1), (3, 1)), ((3, 1), (0, 1)), ((5, 0), (5, 1))];
+    let options = Options {
+        incumbent_after: Some(0),
+        ..Options::default()
+    };
+    let stats = solve_hand_made(map, &agents, &options);
+    assert_eq!(stats.nodes_expanded, 0);
+    let plain = solve_hand_made(map, &agents, &Options::default());
+    assert_eq!(plain.incumbent_soc, None, "finished before asking for one");
+    assert!(plain.nodes_expanded > 0);
+    assert!(stats.incumbent_soc.is_some(), "an incumbent was asked for");
 }
 
 /// A start and a goal as `(x, y)` pairs.

@@ -114,6 +114,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
         Err(PlanError::Halted {
             lower_bound,
+            upper_bound,
             runtime_s,
         }) => {
             if args.json {
@@ -121,6 +122,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                     "solved": false,
                     "soc": null,
                     "lower_bound": lower_bound,
+                    "upper_bound": upper_bound,
                     "agents": instance.n_agents(),
                     "runtime_s": runtime_s,
                 });
@@ -128,10 +130,17 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             }
             Err(Failure {
                 code: 1,
-                error: anyhow::anyhow!(
-                    "no plan within {} s (lower bound {lower_bound})",
-                    args.time_limit
-                ),
+                error: match upper_bound {
+                    None => anyhow::anyhow!(
+                        "no plan within {} s (lower bound {lower_bound})",
+                        args.time_limit
+                    ),
+                    Some(soc) => anyhow::anyhow!(
+                        "no plan proven within {} s: the best found costs {soc}, the lower \
+                         bound is {lower_bound}",
+                        args.time_limit
+                    ),
+                },
             })
         }
         Err(e @ PlanError::Infeasible) => Err(Failure::bad_input(e)),

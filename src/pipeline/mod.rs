@@ -143,6 +143,7 @@ pub fn plan(instance: &Instance, settings: &PlanSettings) -> Result<Planned, Pla
     if !answer.complete {
         return Err(PlanError::Halted {
             lower_bound: answer.plan.lower_bound,
+            upper_bound: None,
             runtime_s: answer.runtime_s,
         });
     }

@@ -93,11 +93,15 @@ pub enum PlanError {
     Infeasible,
     /// The search was halted before it found a plan.
     #[error(
-        "planning halted after {runtime_s:.3} s with lower bound {lower_bound} before a plan was found"
+        "planning halted after {runtime_s:.3} s with lower bound {lower_bound} before a plan was found{}",
+        unproven(.upper_bound)
     )]
     Halted {
         /// The best proven lower bound on the sum of costs.
         lower_bound: u64,
+        /// The sum of costs of the best complete plan found that the bound did not prove good
+        /// enough (CBS's incumbent), if any.
+        upper_bound: Option<u64>,
         /// Seconds spent.
         runtime_s: f64,
     },
@@ -130,4 +134,11 @@ pub enum PlanError {
         /// Agents in the file.
         available: usize,
     },
+}
+
+/// What a halted search says of its unproven incumbent.
+fn unproven(upper_bound: &Option<u64>) -> String {
+    upper_bound.map_or(String::new(), |soc| {
+        format!(" within its bound (the best plan found costs {soc})")
+    })
 }

@@ -15,8 +15,9 @@
 //! as a planning problem), `solution.rs` ([`Plan`],
 //! [`Stats`]).
 //!
-//! Invariants: the layer does no I/O except [`movingai`]; deterministic (no RNG, no hash-order
-//! dependence); every plan [`solve`] returns passes [`validate`].
+//! Invariants: the layer does no I/O except [`movingai`]; deterministic (no hash-order
+//! dependence, random choices only from fixed seeds, the clock read only against a deadline);
+//! every plan [`solve`] returns passes [`validate`].
 //!
 //! ```
 //! use sitefleet::plan::{self, Agent, Cell, Grid, Instance, Options};
@@ -119,24 +120,43 @@ pub(crate) fn solve_tallied(
 ) -> Result<Plan, (PlanError, Box<Stats>)> {
     let started = Instant::now();
     let agents: Vec<usize> = (0..instance.n_agents()).collect();
+    let unconstrained = base.iter().all(Vec::is_empty);
     let mut search = cbs::Cbs::new(instance, options, agents, base);
+    if unconstrained {
+        let mut anytime = realtime::Anytime::new(instance);
+        let source = Box::new(move |halt: &Halt| anytime.round(halt));
+        search = search.with_incumbent_source(source);
+    }
     let outcome = search.run().map_err(|e| {
         let error = match e {
-            PlanError::Halted { lower_bound, .. } => PlanError::Halted {
+            PlanError::Halted {
                 lower_bound,
+                upper_bound,
+                ..
+            } => PlanError::Halted {
+                lower_bound,
+                upper_bound,
                 runtime_s: started.elapsed().as_secs_f64(),
             },
             other => other,
         };
         (error, Box::new(search.stats.clone()))
     })?;
+    let mut found: Vec<low_level::Path> = outcome.paths.iter().map(|p| (**p).clone()).collect();
+    let proven = found.iter().map(|p| p.cost).sum::<u64>() <= outcome.lower_bound;
+    if options.suboptimality.is_some() && options.polish_iterations > 0 && unconstrained && !proven
+    {
+        let started = Instant::now();
+        let cells = found.into_iter().map(|p| p.cells).collect();
+        found = realtime::polish(instance, cells, options.polish_iterations, &options.halt);
+        search.stats.polish_s = started.elapsed().as_secs_f64();
+    }
     let grid = instance.grid();
-    let paths: Vec<Vec<Cell>> = outcome
-        .paths
+    let paths: Vec<Vec<Cell>> = found
         .iter()
         .map(|p| p.cells.iter().map(|&c| grid.cell(c)).collect())
         .collect();
-    let costs: Vec<u64> = outcome.paths.iter().map(|p| p.cost).collect();
+    let costs: Vec<u64> = found.iter().map(|p| p.cost).collect();
     let soc = costs.iter().sum();
     let makespan = paths.iter().map(|p| p.len() - 1).max().unwrap_or(0);
     Ok(Plan {

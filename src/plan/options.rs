@@ -79,6 +79,17 @@ pub struct Options {
     pub corridor_reasoning: bool,
     /// How the root finds the first paths (agents with base constraints always use the table).
     pub initial_paths: InitialPaths,
+    /// `Some(n)`: once CBS has expanded `n` CT nodes without finishing, it asks the anytime
+    /// planner of [`crate::plan::realtime`] (prioritised planning or LaCAM, then LNS) for a
+    /// complete plan, its *incumbent*. CBS then prunes every node whose `f` reaches the
+    /// incumbent's sum of costs and stops as soon as its lower bound proves the incumbent optimal
+    /// (within `w` with `suboptimality`): the returned plan is then the incumbent. `None`: CBS
+    /// alone. Ignored when agents carry base constraints the anytime planner cannot honour.
+    pub incumbent_after: Option<u64>,
+    /// Focal mode: LNS iterations that improve the plan CBS returns when its bound does not
+    /// prove it optimal (LNS only ever lowers the sum of costs, so `SOC ≤ w × LB` still holds).
+    /// 0: the plan as CBS found it. Ignored with base constraints, as `incumbent_after` is.
+    pub polish_iterations: u64,
     /// Bytes the constraint tree and its MDD cache may hold (estimated) before the search halts
     /// with [`crate::plan::PlanError::Halted`], so a long search fails cleanly instead of
     /// exhausting the machine's memory. Default [`DEFAULT_MEMORY_LIMIT`].
@@ -102,10 +113,20 @@ impl Default for Options {
             rectangle_reasoning: true,
             corridor_reasoning: true,
             initial_paths: InitialPaths::Table,
+            incumbent_after: Some(DEFAULT_INCUMBENT_AFTER),
+            polish_iterations: DEFAULT_POLISH_ITERATIONS,
             memory_limit: DEFAULT_MEMORY_LIMIT,
         }
     }
 }
+
+/// The default [`Options::polish_iterations`].
+pub const DEFAULT_POLISH_ITERATIONS: u64 = 300;
+
+/// The default [`Options::incumbent_after`]: searches that finish within this many CT nodes
+/// (most of the benchmark's small instances, the paper's 50 machines) never pay for an
+/// incumbent.
+pub const DEFAULT_INCUMBENT_AFTER: u64 = 64;
 
 impl Options {
     /// Plain CBS (Sharon et al. 2015), every improvement off: the baseline benchmark row.
@@ -121,6 +142,8 @@ impl Options {
             rectangle_reasoning: false,
             corridor_reasoning: false,
             initial_paths: InitialPaths::Table,
+            incumbent_after: None,
+            polish_iterations: 0,
             memory_limit: DEFAULT_MEMORY_LIMIT,
         }
     }

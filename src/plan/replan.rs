@@ -244,6 +244,7 @@ fn replan_within(
             lower_bound: (0..instance.n_agents())
                 .map(|a| instance.single_agent_cost(a))
                 .sum(),
+            upper_bound: None,
             runtime_s: 0.0,
         });
     }
@@ -268,6 +269,7 @@ fn complete(answer: realtime::RealtimePlan) -> Result<Plan, PlanError> {
     } else {
         Err(PlanError::Halted {
             lower_bound: answer.plan.lower_bound,
+            upper_bound: None,
             runtime_s: answer.runtime_s,
         })
     }

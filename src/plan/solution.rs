@@ -113,6 +113,13 @@ pub struct Stats {
     pub classify_s: f64,
     /// Seconds computing the high-level heuristic.
     pub heuristic_s: f64,
+    /// The sum of costs of the last incumbent CBS was given (see
+    /// [`crate::plan::Options::incumbent_after`]).
+    pub incumbent_soc: Option<u64>,
+    /// Seconds finding and improving incumbents.
+    pub incumbent_s: f64,
+    /// Seconds improving the returned plan by LNS ([`crate::plan::Options::polish_iterations`]).
+    pub polish_s: f64,
     /// Seconds in total.
     pub total_s: f64,
 }

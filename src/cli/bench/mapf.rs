@@ -45,6 +45,12 @@ pub struct MapfArgs {
     /// Turn corridor reasoning off.
     #[arg(long)]
     pub no_corridor: bool,
+    /// Turn the incumbent (an anytime plan CBS asks for after 64 CT nodes) off.
+    #[arg(long)]
+    pub no_incumbent: bool,
+    /// LNS iterations that improve a focal plan CBS does not prove optimal (0: none).
+    #[arg(long, value_name = "N")]
+    pub polish: Option<u64>,
     /// The paper's 50-machine instance instead (optimal, best of `--runs` runs).
     #[arg(long)]
     pub paper: bool,
@@ -105,6 +111,12 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.target_reasoning &= !args.no_target;
     base.rectangle_reasoning &= !args.no_rectangle;
     base.corridor_reasoning &= !args.no_corridor;
+    if args.no_incumbent {
+        base.incumbent_after = None;
+    }
+    if let Some(n) = args.polish {
+        base.polish_iterations = n;
+    }
     base.initial_paths = crate::cli::mapf::initial_paths(&args.initial_paths)?;
     if args.paper {
         return paper(args, &base);
@@ -212,10 +224,16 @@ fn bench_one(
                 plan.stats.corridor_splits
             );
         }
-        Err(PlanError::Halted { lower_bound, .. }) => {
+        Err(PlanError::Halted {
+            lower_bound,
+            upper_bound,
+            ..
+        }) => {
+            // An unproven incumbent's cost, in brackets.
+            let soc = upper_bound.map_or("-".to_string(), |u| format!("({u})"));
             println!(
-                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {:>8} {lower_bound:>8} {:>9}",
-                "no", "-", "-"
+                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {soc:>8} {lower_bound:>8} {:>9}",
+                "no", "-"
             );
         }
         Err(e) => {

@@ -5,8 +5,9 @@
 //! child with [`crate::plan::low_level`]. Each improvement has a switch in [`Options`]:
 //! conflict prioritisation by cardinality (`mdd.rs`), bypass (in [`Cbs::expand`]), the CG and WDG
 //! heuristics (`heuristic.rs`, the WDG's edge weights by 2-agent sub-searches of this same
-//! search), target reasoning (`conflict.rs`) and, with `suboptimality`, focal search at both
-//! levels (ECBS).
+//! search), target reasoning (`conflict.rs`), the incumbent (an upper bound from outside, see
+//! [`Options::incumbent_after`]: pruning and an early proof) and, with `suboptimality`, focal
+//! search at both levels (ECBS).
 //!
 //! CT nodes live in an arena and store only what they change: the constraints they add and the
 //! paths they replan; a node's full state is rebuilt by walking to the root. MDDs are cached per
@@ -90,6 +91,17 @@ struct State {
     versions: Vec<NodeId>,
 }
 
+/// Where the search gets its incumbents: each call returns a complete conflict-free plan (one
+/// path per local agent) cheaper than the last one, or `None`; an error ends the search.
+pub(crate) type IncumbentSource<'a> =
+    Box<dyn FnMut(&super::Halt) -> Result<Option<Vec<Path>>, PlanError> + 'a>;
+
+/// A complete plan found outside the search, and its sum of costs: an upper bound.
+struct Incumbent {
+    paths: Vec<Rc<Path>>,
+    soc: u64,
+}
+
 /// A finished search: one path per local agent.
 pub(crate) struct Outcome {
     pub(crate) paths: Vec<Rc<Path>>,
@@ -111,6 +123,10 @@ pub(crate) struct Cbs<'a> {
     mdds: FxMap<(usize, NodeId), Rc<Mdd>>,
     pair_weights: FxMap<(usize, NodeId, usize, NodeId), Option<u64>>,
     corridor_times: CorridorTimes,
+    incumbent: Option<Incumbent>,
+    /// Asked after `options.incumbent_after` expanded CT nodes, then each time the count doubles.
+    incumbent_source: Option<IncumbentSource<'a>>,
+    next_incumbent_at: u64,
     /// Bytes held by the CT nodes and the MDD cache, estimated as they are stored; the search
     /// halts past `options.memory_limit` instead of exhausting the machine.
     memory: usize,
@@ -151,9 +167,21 @@ impl<'a> Cbs<'a> {
             mdds: FxMap::default(),
             pair_weights: FxMap::default(),
             corridor_times: CorridorTimes::default(),
+            incumbent: None,
+            incumbent_source: None,
+            next_incumbent_at: 0,
             memory: 0,
             stats,
         }
+    }
+
+    /// The search with `source` to ask for an incumbent (see [`Options::incumbent_after`]).
+    pub(crate) fn with_incumbent_source(mut self, source: IncumbentSource<'a>) -> Cbs<'a> {
+        if let Some(after) = self.options.incumbent_after {
+            self.incumbent_source = Some(source);
+            self.next_incumbent_at = after;
+        }
+        self
     }
 
     fn goal(&self, local: usize) -> super::CellId {
@@ -193,7 +221,22 @@ impl<'a> Cbs<'a> {
             {
                 return Err(PlanError::Halted {
                     lower_bound: self.lower_bound(),
+                    upper_bound: self.incumbent.as_ref().map(|i| i.soc),
                     runtime_s: 0.0,
+                });
+            }
+            if self.incumbent_source.is_some()
+                && self.stats.nodes_expanded >= self.next_incumbent_at
+            {
+                self.next_incumbent_at = 2 * self.next_incumbent_at.max(1);
+                self.take_incumbent()?;
+            }
+            if let Some(incumbent) = &self.incumbent
+                && self.proves(incumbent.soc)
+            {
+                return Ok(Outcome {
+                    paths: incumbent.paths.clone(),
+                    lower_bound: self.lower_bound(),
                 });
             }
             let Some(id) = self.pop() else {
@@ -204,10 +247,21 @@ impl<'a> Cbs<'a> {
                 let lower_bound = if self.optimal() {
                     node.cost
                 } else {
+                    // The popped node has left the open list: its own bound counts too.
                     self.open
                         .first()
                         .map_or(node.f(), |&(f, _, _)| f.min(node.f()))
+                        .min(self.incumbent.as_ref().map_or(u64::MAX, |i| i.soc))
                 };
+                // Focal mode: the incumbent, when cheaper, is within the bound as well.
+                if let Some(incumbent) = &self.incumbent
+                    && incumbent.soc < node.cost
+                {
+                    return Ok(Outcome {
+                        paths: incumbent.paths.clone(),
+                        lower_bound,
+                    });
+                }
                 let state = self.state(id);
                 let paths = state
                     .paths
@@ -220,10 +274,14 @@ impl<'a> Cbs<'a> {
             let mut state = self.state(id);
             let classified = self.classify(id, &state);
             let classes = &classified.classes;
-            if self.optimal()
-                && self.options.heuristic != HighLevelHeuristic::Zero
-                && !self.nodes[id as usize].h_done
-            {
+            // Focal mode computes the heuristic at the root only: path-max hands its bound down
+            // to every node, which raises the proven lower bound and widens the focal list.
+            let wanted = if self.optimal() {
+                self.options.heuristic != HighLevelHeuristic::Zero
+            } else {
+                id == 0 && self.options.heuristic == HighLevelHeuristic::Wdg
+            };
+            if wanted && !self.nodes[id as usize].h_done {
                 let started = Instant::now();
                 let h = self.heuristic(id, &state, classes);
                 self.stats.heuristic_s += started.elapsed().as_secs_f64();
@@ -232,6 +290,9 @@ impl<'a> Cbs<'a> {
                 let Some(h) = h else { continue };
                 node.h = node.h.max(h);
                 let key = (node.f(), node.conflicts.len(), id);
+                if self.beaten(key.0) {
+                    continue;
+                }
                 if self.open.first().is_some_and(|&first| first < key) {
                     self.open.insert(key);
                     continue;
@@ -263,12 +324,56 @@ impl<'a> Cbs<'a> {
         })
     }
 
+    /// The least `f` of the open nodes; the nodes pruned by the incumbent are bounded by its cost.
     fn lower_bound(&self) -> u64 {
-        self.open.first().map_or(0, |&(f, _, _)| f)
+        let open = self.open.first().map(|&(f, _, _)| f);
+        match (open, self.incumbent.as_ref().map(|i| i.soc)) {
+            (Some(f), Some(soc)) => f.min(soc),
+            (open, soc) => open.or(soc).unwrap_or(0),
+        }
+    }
+
+    /// True when a node with this `f` cannot lead to a plan cheaper than the incumbent.
+    fn beaten(&self, f: u64) -> bool {
+        self.incumbent.as_ref().is_some_and(|i| f >= i.soc)
+    }
+
+    /// True when the lower bound shows a plan of sum of costs `soc` optimal (within `w`).
+    fn proves(&self, soc: u64) -> bool {
+        let lower_bound = self.lower_bound();
+        match self.options.suboptimality {
+            None => lower_bound >= soc,
+            Some(w) => soc as f64 <= w * lower_bound as f64,
+        }
+    }
+
+    /// Asks the source for a cheaper incumbent and keeps it, with its cost and the time taken in
+    /// the statistics.
+    fn take_incumbent(&mut self) -> Result<(), PlanError> {
+        let Some(source) = &mut self.incumbent_source else {
+            return Ok(());
+        };
+        let started = Instant::now();
+        let found = source(&self.options.halt);
+        self.stats.incumbent_s += started.elapsed().as_secs_f64();
+        let Some(paths) = found? else { return Ok(()) };
+        let soc = paths.iter().map(|p| p.cost).sum();
+        if self.incumbent.as_ref().is_some_and(|i| i.soc <= soc) {
+            return Ok(());
+        }
+        self.stats.incumbent_soc = Some(soc);
+        self.incumbent = Some(Incumbent {
+            paths: paths.into_iter().map(Rc::new).collect(),
+            soc,
+        });
+        Ok(())
     }
 
     fn push(&mut self, id: NodeId) {
         let node = &self.nodes[id as usize];
+        if self.beaten(node.f()) {
+            return;
+        }
         self.open.insert((node.f(), node.conflicts.len(), id));
         if let Some(w) = self.options.suboptimality
             && node.cost as f64 <= w * self.focal_lb as f64
@@ -554,7 +659,12 @@ impl<'a> Cbs<'a> {
         let mut edges = Vec::new();
         for group in pairs.chunk_by(|x, y| (x.0, x.1) == (y.0, y.1)) {
             let (a, b) = (group[0].0, group[0].1);
-            let best = group.iter().map(|p| p.2).min().unwrap_or(Class::Non);
+            // Unclassified (focal mode): any pair may cost extra, so WDG weighs each one.
+            let best = if !self.optimal() {
+                Class::Cardinal
+            } else {
+                group.iter().map(|p| p.2).min().unwrap_or(Class::Non)
+            };
             // A pair with only non-cardinal conflicts rarely costs extra; leaving it out (weight
             // 0) keeps the cover admissible and saves its sub-search.
             // In a search of two agents (a WDG sub-search, or a two-agent instance) the pair's
@@ -562,6 +672,8 @@ impl<'a> Cbs<'a> {
             let cg = self.options.heuristic == HighLevelHeuristic::Cg || self.agents.len() <= 2;
             let weight = match best {
                 Class::Non => 0,
+                // Unclassified, CG has no cardinal conflict to count.
+                _ if cg && !self.optimal() => 0,
                 class if cg => u64::from(class == Class::Cardinal),
                 _ => self.pair_weight(a, b, state)?,
             };
@@ -591,7 +703,8 @@ impl<'a> Cbs<'a> {
         let agents = vec![self.agents[a], self.agents[b]];
         let base = vec![state.constraints[a].clone(), state.constraints[b].clone()];
         let mut sub = Cbs::new(self.instance, &options, agents, base);
-        let separate = state.paths[a].cost + state.paths[b].cost;
+        // The agents' own bounds: in focal mode their paths may cost more than that.
+        let separate = state.lbs[a] + state.lbs[b];
         let weight = match sub.run() {
             Ok(outcome) => Some(
                 outcome

@@ -94,6 +94,17 @@ impl<'a> Lns<'a> {
         (self.paths, self.astar)
     }
 
+    /// The current paths with their costs, as CBS holds them.
+    pub(super) fn cbs_paths(&self) -> Vec<crate::plan::low_level::Path> {
+        let paths = self.paths.iter().zip(&self.costs);
+        paths
+            .map(|(cells, &cost)| crate::plan::low_level::Path {
+                cells: cells.clone(),
+                cost,
+            })
+            .collect()
+    }
+
     /// States expanded and searches run by the low level so far.
     pub(super) fn low_level(&self) -> (u64, u64) {
         (self.astar.expansions, self.astar.calls)

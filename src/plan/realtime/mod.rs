@@ -22,6 +22,7 @@
 //! input and options give the same plan (all randomness is seeded by [`RealtimeOptions::seed`]).
 
 mod clock;
+mod incumbent;
 mod lacam;
 mod lns;
 mod prioritized;
@@ -31,6 +32,7 @@ mod strategy;
 
 use std::time::{Duration, Instant};
 
+pub(crate) use incumbent::{Anytime, polish};
 pub use lns::Improvement;
 
 use super::{Cell, CellId, Constraint, Halt, Instance, Options, Plan, PlanError, Stats};
@@ -340,6 +342,7 @@ pub fn solve_released(
             lacam::Outcome::Infeasible => {
                 return Err(PlanError::Halted {
                     lower_bound,
+                    upper_bound: None,
                     runtime_s: clock.elapsed_s(),
                 });
             }
@@ -543,7 +546,12 @@ fn run_cbs(
             }
         }
     }
-    match super::solve_tallied(instance, &Options::default().with_halt(halt), base) {
+    // The strategies after CBS are this planner's own incumbent.
+    let cbs_options = Options {
+        incumbent_after: None,
+        ..Options::default().with_halt(halt)
+    };
+    match super::solve_tallied(instance, &cbs_options, base) {
         Ok(plan) => Ok(Some(Ok(plan))),
         Err((PlanError::Halted { lower_bound, .. }, stats)) => {
             // Strategy 1 counts over the initial and the updated conflicts, as CBS met them.

@@ -1,0 +1,131 @@
+//! [`Anytime`]: the incumbents optimal and focal CBS ask for (see
+//! [`crate::plan::Options::incumbent_after`]), in rounds.
+
+use std::time::{Duration, Instant};
+
+use super::clock::Clock;
+use super::lns::Lns;
+use super::space_time::SpaceTimeAstar;
+use super::{RealtimeOptions, solve};
+use crate::plan::low_level::Path;
+use crate::plan::{CellId, Halt, Instance, PlanError};
+
+/// LNS iterations of the first round; each later round runs twice as many as the one before,
+/// as CBS asks again each time its expanded nodes double: the two share the time about evenly.
+const ROUND_ITERATIONS: u64 = 1_000;
+/// The share of the time a halting CBS has left that one round may take.
+const ROUND_SHARE: f64 = 0.25;
+
+/// `paths`, a complete conflict-free plan, after up to `iterations` LNS iterations within the
+/// time `halt` leaves: never dearer, path by path as CBS holds them.
+pub(crate) fn polish(
+    instance: &Instance,
+    paths: Vec<Vec<CellId>>,
+    iterations: u64,
+    halt: &Halt,
+) -> Vec<Path> {
+    let defaults = RealtimeOptions::default();
+    let astar = SpaceTimeAstar::default();
+    let mut lns = Lns::new(
+        instance,
+        paths,
+        defaults.neighbourhood,
+        astar,
+        defaults.seed,
+    );
+    let clock = Clock::new(
+        Instant::now(),
+        halt.deadline
+            .map(|d| d.saturating_duration_since(Instant::now())),
+    );
+    lns.run(Some(iterations), &clock);
+    lns.cbs_paths()
+}
+
+/// A complete plan that gets cheaper round by round: the first round finds one the way
+/// [`solve`] does without its CBS share (prioritised planning in the four strategies' orders, or
+/// LaCAM), every round improves it by LNS, [`ROUND_ITERATIONS`] iterations in the first round and
+/// twice as many in each next one. Without a deadline it
+/// never reads the clock, so the rounds, like CBS, give the same plans on every run.
+pub(crate) struct Anytime<'a> {
+    instance: &'a Instance,
+    lns: Option<Lns<'a>>,
+    rounds: u32,
+    /// False once a round found no plan or no improvement: later rounds would add nothing.
+    promising: bool,
+}
+
+impl<'a> Anytime<'a> {
+    /// Nothing planned yet.
+    pub(crate) fn new(instance: &'a Instance) -> Anytime<'a> {
+        Anytime {
+            instance,
+            lns: None,
+            rounds: 0,
+            promising: true,
+        }
+    }
+
+    /// One round within [`ROUND_SHARE`] of the time `halt` leaves: the paths and their costs
+    /// when the plan got cheaper, `None` when it did not (or no complete plan was found).
+    ///
+    /// # Errors
+    /// [`PlanError::Infeasible`] when LaCAM proves that no plan exists.
+    pub(crate) fn round(&mut self, halt: &Halt) -> Result<Option<Vec<Path>>, PlanError> {
+        if !self.promising {
+            return Ok(None);
+        }
+        let budget = halt.deadline.map(|d| {
+            d.saturating_duration_since(Instant::now())
+                .mul_f64(ROUND_SHARE)
+        });
+        let clock = Clock::new(Instant::now(), budget);
+        let before = match &self.lns {
+            Some(lns) => lns.soc(),
+            None => {
+                let options = RealtimeOptions {
+                    deadline: budget,
+                    margin: Duration::ZERO,
+                    cbs_share: 0.0,
+                    max_iterations: Some(0),
+                    ..RealtimeOptions::default()
+                };
+                let found = match solve(self.instance, &options) {
+                    Ok(found) if found.complete => found,
+                    Ok(_) | Err(PlanError::Halted { .. }) => {
+                        self.promising = false;
+                        return Ok(None);
+                    }
+                    Err(e) => return Err(e),
+                };
+                let grid = self.instance.grid();
+                let paths = found.plan.paths.iter();
+                let paths = paths.map(|cells| cells.iter().map(|&c| grid.id(c)).collect());
+                // Always some: the plan's cells are the grid's.
+                let Some(paths) = paths.collect::<Option<Vec<Vec<CellId>>>>() else {
+                    self.promising = false;
+                    return Ok(None);
+                };
+                let defaults = RealtimeOptions::default();
+                self.lns = Some(Lns::new(
+                    self.instance,
+                    paths,
+                    defaults.neighbourhood,
+                    SpaceTimeAstar::default(),
+                    defaults.seed,
+                ));
+                u64::MAX
+            }
+        };
+        let Some(lns) = &mut self.lns else {
+            return Ok(None);
+        };
+        lns.run(Some(ROUND_ITERATIONS << self.rounds.min(20)), &clock);
+        self.rounds += 1;
+        if lns.soc() >= before {
+            self.promising = false;
+            return Ok(None);
+        }
+        Ok(Some(lns.cbs_paths()))
+    }
+}
