@@ -8,11 +8,9 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use anyhow::Context;
-
 use super::{Failure, progress};
-use crate::ifc::Model;
-use crate::site::{ImportOptions, Rules, SiteGrid, write_all};
+use crate::pipeline::{self, Imported};
+use crate::site::{Rules, write_all};
 
 /// Arguments of `sitefleet import`.
 #[derive(Debug, clap::Args)]
@@ -66,21 +64,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         None => Rules::builtin(),
     };
     let stage = progress::stage("importing the model");
-    stage.message("reading the model");
-    let model = Model::open(&args.file).map_err(Failure::bad_input)?;
-    stage.message("rasterising the site grid");
-    let options = ImportOptions {
-        cell_size: args.cell_size,
-        // The map's north in engineering axes: IfcMapConversion rotates the engineering X axis by
-        // `rotation` counter-clockwise from east, so north lies at -rotation from +y.
-        true_north_deg: model
-            .georef()
-            .and_then(|g| g.map_conversion.as_ref())
-            .map(|m| -m.rotation.to_degrees()),
-    };
-    let grid = SiteGrid::build(model.products(), &rules, &options)
-        .with_context(|| format!("cannot build the site grid of {}", args.file.display()))
-        .map_err(Failure::bad_input)?;
+    let Imported { grid, warnings, .. } =
+        pipeline::import(&args.file, &rules, args.cell_size).map_err(super::run::failure)?;
     stage.message("writing the grid files");
     let files = write_all(&grid, &rules.source, &args.out).map_err(Failure::internal)?;
     drop(stage);
@@ -143,12 +128,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             o.name, o.intensity, o.radius
         ));
     }
-    let warnings: Vec<String> = model
-        .warnings()
-        .iter()
-        .map(ToString::to_string)
-        .chain(grid.warnings.iter().cloned())
-        .collect();
     for w in &warnings {
         progress::warn(w);
     }
