@@ -10,9 +10,10 @@ use super::{RealtimeOptions, solve};
 use crate::plan::low_level::Path;
 use crate::plan::{CellId, Halt, Instance, PlanError};
 
-/// LNS iterations of the first round; each later round runs twice as many as the one before,
-/// as CBS asks again each time its expanded nodes double: the two share the time about evenly.
-const ROUND_ITERATIONS: u64 = 1_000;
+/// LNS iterations of the first round per agent (each iteration replans 8 agents, so every agent
+/// is replanned about 40 times); each later round runs twice as many as the one before, as CBS
+/// asks again each time its expanded nodes double: the two share the time about evenly.
+const FIRST_ROUND_ITERATIONS_PER_AGENT: u64 = 5;
 /// The share of the time a halting CBS has left that one round may take.
 const ROUND_SHARE: f64 = 0.25;
 
@@ -24,32 +25,40 @@ pub(crate) fn polish(
     iterations: u64,
     halt: &Halt,
 ) -> Vec<Path> {
+    let mut lns = lns_over(instance, paths);
+    let clock = Clock::new(Instant::now(), share_left(halt, 1.0));
+    lns.run(Some(iterations), &clock);
+    lns.cbs_paths()
+}
+
+/// LNS over `paths` with real-time mode's neighbourhood size and seed.
+fn lns_over(instance: &Instance, paths: Vec<Vec<CellId>>) -> Lns<'_> {
     let defaults = RealtimeOptions::default();
     let astar = SpaceTimeAstar::default();
-    let mut lns = Lns::new(
+    Lns::new(
         instance,
         paths,
         defaults.neighbourhood,
         astar,
         defaults.seed,
-    );
-    let clock = Clock::new(
-        Instant::now(),
-        halt.deadline
-            .map(|d| d.saturating_duration_since(Instant::now())),
-    );
-    lns.run(Some(iterations), &clock);
-    lns.cbs_paths()
+    )
+}
+
+/// `share` of the time `halt` leaves (`None`: no deadline, no clock).
+fn share_left(halt: &Halt, share: f64) -> Option<Duration> {
+    halt.deadline
+        .map(|d| d.saturating_duration_since(Instant::now()).mul_f64(share))
 }
 
 /// A complete plan that gets cheaper round by round: the first round finds one the way
 /// [`solve`] does without its CBS share (prioritised planning in the four strategies' orders, or
-/// LaCAM), every round improves it by LNS, [`ROUND_ITERATIONS`] iterations in the first round and
-/// twice as many in each next one. Without a deadline it
+/// LaCAM), every round improves it by LNS, [`FIRST_ROUND_ITERATIONS_PER_AGENT`] iterations per
+/// agent in the first round and twice as many in each next one. Without a deadline it
 /// never reads the clock, so the rounds, like CBS, give the same plans on every run.
 pub(crate) struct Anytime<'a> {
     instance: &'a Instance,
     lns: Option<Lns<'a>>,
+    /// Rounds of LNS run so far.
     rounds: u32,
     /// False once a round found no plan or no improvement: later rounds would add nothing.
     promising: bool,
@@ -75,10 +84,7 @@ impl<'a> Anytime<'a> {
         if !self.promising {
             return Ok(None);
         }
-        let budget = halt.deadline.map(|d| {
-            d.saturating_duration_since(Instant::now())
-                .mul_f64(ROUND_SHARE)
-        });
+        let budget = share_left(halt, ROUND_SHARE);
         let clock = Clock::new(Instant::now(), budget);
         let before = match &self.lns {
             Some(lns) => lns.soc(),
@@ -106,21 +112,15 @@ impl<'a> Anytime<'a> {
                     self.promising = false;
                     return Ok(None);
                 };
-                let defaults = RealtimeOptions::default();
-                self.lns = Some(Lns::new(
-                    self.instance,
-                    paths,
-                    defaults.neighbourhood,
-                    SpaceTimeAstar::default(),
-                    defaults.seed,
-                ));
+                self.lns = Some(lns_over(self.instance, paths));
                 u64::MAX
             }
         };
         let Some(lns) = &mut self.lns else {
             return Ok(None);
         };
-        lns.run(Some(ROUND_ITERATIONS << self.rounds.min(20)), &clock);
+        let first = FIRST_ROUND_ITERATIONS_PER_AGENT * self.instance.n_agents() as u64;
+        lns.run(Some(first << self.rounds.min(20)), &clock);
         self.rounds += 1;
         if lns.soc() >= before {
             self.promising = false;
