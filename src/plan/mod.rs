@@ -49,6 +49,7 @@ mod site;
 mod solution;
 mod validate;
 
+use std::rc::Rc;
 use std::time::Instant;
 
 pub use constraints::Constraint;
@@ -142,13 +143,14 @@ pub(crate) fn solve_tallied(
         };
         (error, Box::new(search.stats.clone()))
     })?;
-    let mut found: Vec<low_level::Path> = outcome.paths.iter().map(|p| (**p).clone()).collect();
+    let mut found = outcome.paths;
     let proven = found.iter().map(|p| p.cost).sum::<u64>() <= outcome.lower_bound;
     if options.suboptimality.is_some() && options.polish_iterations > 0 && unconstrained && !proven
     {
         let started = Instant::now();
-        let cells = found.into_iter().map(|p| p.cells).collect();
-        found = realtime::polish(instance, cells, options.polish_iterations, &options.halt);
+        let cells = found.iter().map(|p| p.cells.clone()).collect();
+        let polished = realtime::polish(instance, cells, options.polish_iterations, &options.halt);
+        found = polished.into_iter().map(Rc::new).collect();
         search.stats.polish_s = started.elapsed().as_secs_f64();
     }
     let grid = instance.grid();
