@@ -141,7 +141,13 @@ fn case() -> impl Strategy<Value = Case> {
                             cell(picks[i]),
                             cell(picks[picks.len() - 1 - i]),
                         );
-                        agent.priority = if uniform { 1 } else { priorities[i] };
+                        // Uniform grids get priorities too in every other agent: there an
+                        // agent costs more exactly when it arrives later, whatever its priority.
+                        agent.priority = if uniform && i % 2 == 0 {
+                            1
+                        } else {
+                            priorities[i]
+                        };
                         agents.push(agent);
                     }
                     Case {
@@ -205,6 +211,114 @@ fn shaped_case() -> impl Strategy<Value = Case> {
                             agent
                         })
                         .collect();
+                    Case {
+                        width,
+                        height,
+                        costs,
+                        agents,
+                    }
+                },
+            )
+        })
+}
+
+/// Rooms entered through doors, where rectangles start at an MDD singleton (the door) rather
+/// than at the start: a room (3–5 × 3–5) with a west and a north door, each reached by a corridor
+/// that first runs along the wall (so no path is monotone from its start), the two agents' goals
+/// on the far walls or inside, a few random cells flipped (closed in the room, opened in the walls), a third agent inside the smaller rooms,
+/// and uniform costs in three cases of four.
+fn door_case() -> impl Strategy<Value = Case> {
+    (
+        3u32..=5,
+        3u32..=5,
+        0u32..5,
+        0u32..5,
+        0u32..=2,
+        any::<[bool; 4]>(),
+        0u32..4,
+    )
+        .prop_flat_map(|(w, h, da, db, base, sides, weighted)| {
+            let (da, db) = (da % h, db % w);
+            // Corridor lengths that bring both agents to their doors on one anti-diagonal
+            // (mostly: a corridor cut short by the grid's edge breaks it), so that they meet.
+            let (la, lb) = (base + da.saturating_sub(db), base + db.saturating_sub(da));
+            let (width, height) = (w + 5, h + 5);
+            let cells = (width * height) as usize;
+            let mut open = vec![false; cells];
+            let mut set = |x: u32, y: u32| open[(y * width + x) as usize] = true;
+            for y in 3..3 + h {
+                for x in 3..3 + w {
+                    set(x, y);
+                }
+            }
+            // West door and its corridor up or down column 1; north door and its corridor left
+            // or right along row 1.
+            let (ya, xb) = (3 + da, 3 + db);
+            set(2, ya);
+            set(xb, 2);
+            let run_a: Vec<u32> = (0..=la)
+                .map(|i| {
+                    if sides[0] {
+                        ya.saturating_sub(i).max(1)
+                    } else {
+                        (ya + i).min(height - 2)
+                    }
+                })
+                .collect();
+            let run_b: Vec<u32> = (0..=lb)
+                .map(|i| {
+                    if sides[1] {
+                        xb.saturating_sub(i).max(1)
+                    } else {
+                        (xb + i).min(width - 2)
+                    }
+                })
+                .collect();
+            run_a.iter().for_each(|&y| set(1, y));
+            run_b.iter().for_each(|&x| set(x, 1));
+            let start_a = Cell::new(1, *run_a.last().unwrap());
+            let start_b = Cell::new(*run_b.last().unwrap(), 1);
+            let flips =
+                proptest::collection::vec(prop_oneof![9 => Just(false), 1 => Just(true)], cells);
+            let weights = proptest::collection::vec(1u32..=5, cells);
+            let goals = (0..h, 0..w, 0..w * h, 0..w * h);
+            let priorities = proptest::collection::vec(1u32..=3, 3);
+            (Just(open), flips, weights, goals, priorities).prop_map(
+                move |(open, flips, weights, (ga, gb, inside, third), priorities)| {
+                    let room = |i: u32| Cell::new(3 + i % w, 3 + i / w);
+                    let goal_a = if sides[2] {
+                        Cell::new(3 + w, 3 + ga)
+                    } else {
+                        room(inside)
+                    };
+                    let goal_b = if sides[3] {
+                        Cell::new(3 + gb, 3 + h)
+                    } else {
+                        room(inside ^ 1)
+                    };
+                    let mut agents = vec![
+                        Agent::new("a0", start_a, goal_a),
+                        Agent::new("a1", start_b, goal_b),
+                    ];
+                    if w * h <= 12 {
+                        agents.push(Agent::new("a2", room(third), room(w * h - 1 - third)));
+                    }
+                    let idx = |c: Cell| (c.y * width + c.x) as usize;
+                    let keep: Vec<usize> = agents
+                        .iter()
+                        .flat_map(|a| [idx(a.start), idx(a.goal)])
+                        .collect();
+                    let costs = (0..cells)
+                        .map(|i| {
+                            // A flip closes a room cell or opens a wall cell: another
+                            // way in, which an agent's barrier must not forbid.
+                            let free = keep.contains(&i) || open[i] != flips[i];
+                            free.then_some(if weighted == 0 { weights[i] } else { 1 })
+                        })
+                        .collect();
+                    for (agent, &p) in agents.iter_mut().zip(&priorities) {
+                        agent.priority = p;
+                    }
                     Case {
                         width,
                         height,
@@ -324,7 +438,7 @@ proptest! {
     }
 
     #[test]
-    fn every_single_technique_is_optimal(case in case(), which in 0usize..6) {
+    fn every_single_technique_is_optimal(case in case(), which in 0usize..7) {
         let mut options = Options::plain();
         match which {
             0 => options.prioritize_conflicts = true,
@@ -334,6 +448,10 @@ proptest! {
             4 => {
                 options.target_reasoning = true;
                 options.bypass = true;
+            }
+            5 => {
+                options.dependency_splitting = true;
+                options.prioritize_conflicts = true;
             }
             _ => options.heuristic = HighLevelHeuristic::Wdg,
         }
@@ -381,6 +499,11 @@ proptest! {
 
     #[test]
     fn symmetry_reasoning_is_optimal_on_rooms_and_corridors(case in shaped_case(), which in 0usize..6) {
+        check(&case, &symmetry_options(which), 1.0, Budget::MayHalt)?;
+    }
+
+    #[test]
+    fn symmetry_reasoning_is_optimal_in_rooms_behind_doors(case in door_case(), which in 0usize..6) {
         check(&case, &symmetry_options(which), 1.0, Budget::MayHalt)?;
     }
 
@@ -456,6 +579,54 @@ fn rectangle_reasoning_fires_in_an_open_room() {
     }
     let plain = solve_hand_made(map, &agents, &Options::plain());
     assert_eq!(plain.rectangle_splits, 0);
+}
+
+#[test]
+fn rectangles_start_at_the_doors_of_a_room() {
+    // Each agent first runs along a corridor away from the room, then enters it through a door
+    // (an MDD singleton) at t = 4 and crosses it heading south-east: their paths cross in many
+    // symmetric ways, but neither is monotone from its start, so only a rectangle anchored at
+    // the doors applies. With one far cell dearer the grid is no longer uniform, the doors no
+    // longer anchor rectangles (see docs/planning.md).
+    let room = "\
+        @@@@@@@@@@@@@
+        @@@@....@@@@@
+        @@@@.@@@@@@@@
+        @@@........@@
+        @..........@@
+        @.@........@@
+        @.@........@@
+        @.@........@@
+        @@@........@@
+        @@@.........@
+        @@@........@@
+        @@@@@@@@@.@@@
+        @@@@@@@@@@@@@";
+    let agents = [((1, 7), (11, 9)), ((7, 1), (9, 11))];
+    let stats = solve_hand_made(room, &agents, &symmetry_options(2));
+    assert!(stats.rectangle_splits > 0, "{stats:?}");
+    assert!(stats.nodes_expanded <= 3, "{stats:?}");
+    // The same room with one cell dearer (the second agent's start, which it never waits on):
+    // no door anchors, and 200 CT nodes of vertex splits do not finish what three did.
+    let weighted = room.replacen("@@@@....@@@@@", "@@@@...2@@@@@", 1);
+    let grid = Grid::from_ascii(&weighted).unwrap();
+    let agents = agents
+        .iter()
+        .enumerate()
+        .map(|(i, &((sx, sy), (gx, gy)))| {
+            Agent::new(format!("a{i}"), Cell::new(sx, sy), Cell::new(gx, gy))
+        })
+        .collect();
+    let instance = Instance::new(grid, agents).unwrap();
+    let halt = Halt {
+        deadline: None,
+        max_expansions: Some(200),
+    };
+    let result = plan::solve(&instance, &symmetry_options(2).with_halt(halt));
+    assert!(
+        matches!(result, Err(PlanError::Halted { .. })),
+        "{result:?}"
+    );
 }
 
 #[test]

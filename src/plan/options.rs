@@ -77,6 +77,9 @@ pub struct Options {
     pub rectangle_reasoning: bool,
     /// Split corridor conflicts with range constraints on the corridor's ends (Li et al. 2020).
     pub corridor_reasoning: bool,
+    /// On a uniform grid, split a non-cardinal conflict of two agents whose MDDs hold no
+    /// conflict-free pair of paths by making one or the other arrive later (a cardinal split).
+    pub dependency_splitting: bool,
     /// How the root finds the first paths (agents with base constraints always use the table).
     pub initial_paths: InitialPaths,
     /// `Some(n)`: once CBS has expanded `n` CT nodes without finishing, it asks the anytime
@@ -112,6 +115,7 @@ impl Default for Options {
             conflict_avoidance: true,
             rectangle_reasoning: true,
             corridor_reasoning: true,
+            dependency_splitting: true,
             initial_paths: InitialPaths::Table,
             incumbent_after: Some(DEFAULT_INCUMBENT_AFTER),
             polish_iterations: DEFAULT_POLISH_ITERATIONS,
@@ -141,6 +145,7 @@ impl Options {
             conflict_avoidance: false,
             rectangle_reasoning: false,
             corridor_reasoning: false,
+            dependency_splitting: false,
             initial_paths: InitialPaths::Table,
             incumbent_after: None,
             polish_iterations: 0,

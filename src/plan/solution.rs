@@ -105,6 +105,10 @@ pub struct Stats {
     pub mdds_built: u64,
     /// 2-agent sub-searches run for WDG edge weights.
     pub wdg_subproblems: u64,
+    /// Pairs whose MDDs were searched together for a conflict-free pair of optimal paths.
+    pub dependency_checks: u64,
+    /// Conflicts split as dependent pairs (each child makes one of the two arrive later).
+    pub dependency_splits: u64,
     /// Seconds planning the root's paths.
     pub root_s: f64,
     /// Seconds in the low level after the root.

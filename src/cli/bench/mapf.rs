@@ -45,6 +45,9 @@ pub struct MapfArgs {
     /// Turn corridor reasoning off.
     #[arg(long)]
     pub no_corridor: bool,
+    /// Turn dependency splitting (dependent pairs made to arrive later, one per child) off.
+    #[arg(long)]
+    pub no_dependency: bool,
     /// Turn the incumbent (an anytime plan CBS asks for after 64 CT nodes) off.
     #[arg(long)]
     pub no_incumbent: bool,
@@ -111,6 +114,7 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.target_reasoning &= !args.no_target;
     base.rectangle_reasoning &= !args.no_rectangle;
     base.corridor_reasoning &= !args.no_corridor;
+    base.dependency_splitting &= !args.no_dependency;
     if args.no_incumbent {
         base.incumbent_after = None;
     }
@@ -131,8 +135,8 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
         })
     };
     println!(
-        "{:<24} {:<9} {:>4} {:>6} {:>9} {:>8} {:>8} {:>9} {:>6} {:>6}",
-        "map", "scen", "k", "solved", "runtime_s", "soc", "lb", "ct_nodes", "rect", "corr"
+        "{:<24} {:<9} {:>4} {:>6} {:>9} {:>8} {:>8} {:>9} {:>6} {:>6} {:>6}",
+        "map", "scen", "k", "solved", "runtime_s", "soc", "lb", "ct_nodes", "rect", "corr", "dep"
     );
     if args.compare_initial {
         return compare_initial(args);
@@ -215,13 +219,14 @@ fn bench_one(
             tally.solved += 1;
             tally.solved_runtime += seconds;
             println!(
-                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {:>8} {:>8} {:>9} {:>6} {:>6}",
+                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {:>8} {:>8} {:>9} {:>6} {:>6} {:>6}",
                 "yes",
                 plan.soc,
                 plan.lower_bound,
                 plan.stats.nodes_expanded,
                 plan.stats.rectangle_splits,
-                plan.stats.corridor_splits
+                plan.stats.corridor_splits,
+                plan.stats.dependency_splits
             );
         }
         Err(PlanError::Halted {

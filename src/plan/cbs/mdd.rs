@@ -17,6 +17,9 @@ use crate::plan::{CellId, Grid, Instance};
 /// constraint lets an agent wait anywhere).
 const STATE_LIMIT: usize = 200_000;
 
+/// The state index, in a joint search of two MDDs, of an agent that has made its final arrival.
+const SITTING: usize = (1 << 24) - 1;
+
 /// One state of an MDD: a cell at a time step, its cheapest cost, and whether an optimal path
 /// may make its final arrival here.
 #[derive(Clone, Copy, Debug)]
@@ -243,6 +246,166 @@ impl Mdd {
             }
         }
         false
+    }
+
+    /// True when some optimal path is in `cell` at `t` (sitting at the goal after every optimal
+    /// path has arrived included). False for an MDD too large to build.
+    pub(crate) fn contains(&self, cell: CellId, t: u32) -> bool {
+        if !self.complete {
+            return false;
+        }
+        match self.levels.get(t as usize) {
+            Some(level) => level.binary_search_by_key(&cell, |s| s.cell).is_ok(),
+            None => cell == self.goal && !self.levels.is_empty(),
+        }
+    }
+
+    /// The states at `t + 1` that optimal paths step to from state `i` at `t`.
+    fn children<'m>(
+        &'m self,
+        grid: &'m Grid,
+        t: usize,
+        i: usize,
+    ) -> impl Iterator<Item = usize> + 'm {
+        let state = &self.levels[t][i];
+        let next = self.levels.get(t + 1).map_or(&[][..], Vec::as_slice);
+        grid.neighbours(state.cell)
+            .iter()
+            .chain(std::iter::once(&state.cell))
+            .filter_map(move |&to| {
+                let j = next.binary_search_by_key(&to, |s| s.cell).ok()?;
+                (next[j].g == state.g + self.priority * grid.free_cost(to)).then_some(j)
+            })
+    }
+
+    /// The cells some optimal path occupies at `t`, the goal included once an optimal path may
+    /// have made its final arrival before `t` (and sits there).
+    fn cells_at(&self, t: usize) -> impl Iterator<Item = CellId> + '_ {
+        let level = self.levels.get(t).map_or(&[][..], Vec::as_slice);
+        let sitting =
+            (self.first_arrival as usize) < t && level.iter().all(|s| s.cell != self.goal);
+        level
+            .iter()
+            .map(|s| s.cell)
+            .chain(sitting.then_some(self.goal))
+    }
+
+    /// The state indices an agent may be in at `t`: the level's states, and [`SITTING`] once an
+    /// optimal path may have made its final arrival before `t`.
+    fn states_at(&self, t: usize) -> Vec<usize> {
+        let n = self.levels.get(t).map_or(0, Vec::len);
+        let sitting = (self.first_arrival as usize) < t;
+        (0..n).chain(sitting.then_some(SITTING)).collect()
+    }
+
+    /// The cell of state `i` at `t`.
+    fn cell_of(&self, t: usize, i: usize) -> CellId {
+        if i == SITTING {
+            self.goal
+        } else {
+            self.levels[t][i].cell
+        }
+    }
+
+    /// The states at `t + 1` that state `i` at `t` may go on to.
+    fn moves(&self, grid: &Grid, t: usize, i: usize) -> Vec<usize> {
+        if i == SITTING {
+            return vec![SITTING];
+        }
+        let mut out: Vec<usize> = self.children(grid, t, i).collect();
+        if self.levels[t][i].ends {
+            out.push(SITTING);
+        }
+        out
+    }
+
+    /// Whether some optimal path of each of two agents lets them go without a vertex or a swap
+    /// conflict (one sitting at its goal after its final arrival included). `Some(false)` proves
+    /// that the two together cost more than apart: the DG heuristic's edge, and a split that
+    /// raises one of them in each child. `None` when either MDD is too large, or the joint
+    /// search passes `limit` states.
+    ///
+    /// Only the time steps where the two can meet (some of their cells equal or adjacent) need a
+    /// joint search: before the first, every pair of states is reachable together; after the
+    /// last, every pair goes on without conflict.
+    pub(crate) fn compatible(a: &Mdd, b: &Mdd, grid: &Grid, limit: usize) -> Option<bool> {
+        if !a.complete || !b.complete || a.levels.is_empty() || b.levels.is_empty() {
+            return None;
+        }
+        let horizon = a.levels.len().max(b.levels.len());
+        let meet = |t: usize| {
+            let cells_b: Vec<CellId> = {
+                let mut v: Vec<CellId> = b.cells_at(t).collect();
+                v.sort_unstable();
+                v
+            };
+            a.cells_at(t).any(|c| {
+                std::iter::once(&c)
+                    .chain(grid.neighbours(c))
+                    .any(|n| cells_b.binary_search(n).is_ok())
+            })
+        };
+        let Some(first) = (0..horizon).find(|&t| meet(t)) else {
+            return Some(true);
+        };
+        let last = (first..horizon).rev().find(|&t| meet(t)).unwrap_or(first);
+        // A bit per joint state from `first` to `last + 1`: a level's states, then the sitting
+        // one, for each agent.
+        let width = |m: &Mdd, t: usize| m.levels.get(t).map_or(0, Vec::len) + 1;
+        let mut offsets = Vec::with_capacity(last + 2 - first);
+        let mut n_bits = 0;
+        for t in first..=last + 1 {
+            offsets.push(n_bits);
+            n_bits += width(a, t) * width(b, t);
+            if n_bits > 64 * limit {
+                return None;
+            }
+        }
+        let slot = |t: usize, i: usize, j: usize| {
+            let (wa, wb) = (width(a, t), width(b, t));
+            let i = if i == SITTING { wa - 1 } else { i };
+            let j = if j == SITTING { wb - 1 } else { j };
+            offsets[t - first] + i * wb + j
+        };
+        let mut seen = vec![0u64; n_bits.div_ceil(64)];
+        let mut visit = |t: usize, i: usize, j: usize| {
+            let bit = slot(t, i, j);
+            let fresh = seen[bit / 64] & (1 << (bit % 64)) == 0;
+            seen[bit / 64] |= 1 << (bit % 64);
+            fresh
+        };
+        let mut visited = 0;
+        let mut stack = Vec::new();
+        let states_b = b.states_at(first);
+        for i in a.states_at(first) {
+            for &j in &states_b {
+                if a.cell_of(first, i) != b.cell_of(first, j) && visit(first, i, j) {
+                    stack.push((first, i, j));
+                }
+            }
+        }
+        while let Some((t, i, j)) = stack.pop() {
+            if t > last {
+                return Some(true);
+            }
+            visited += 1;
+            if visited > limit {
+                return None;
+            }
+            let (from_a, from_b) = (a.cell_of(t, i), b.cell_of(t, j));
+            let next_b = b.moves(grid, t, j);
+            for ni in a.moves(grid, t, i) {
+                let to_a = a.cell_of(t + 1, ni);
+                for &nj in &next_b {
+                    let to_b = b.cell_of(t + 1, nj);
+                    let clash = to_a == to_b || (to_a == from_b && to_b == from_a);
+                    if !clash && visit(t + 1, ni, nj) {
+                        stack.push((t + 1, ni, nj));
+                    }
+                }
+            }
+        }
+        Some(false)
     }
 
     /// True when every optimal path makes its final arrival at or before `t`.

@@ -5,7 +5,9 @@
 //! child with [`crate::plan::low_level`]. Each improvement has a switch in [`Options`]:
 //! conflict prioritisation by cardinality (`mdd.rs`), bypass (in [`Cbs::expand`]), the CG and WDG
 //! heuristics (`heuristic.rs`, the WDG's edge weights by 2-agent sub-searches of this same
-//! search), target reasoning (`conflict.rs`), the incumbent (an upper bound from outside, see
+//! search, plus a weight of 1 for pairs whose MDDs admit no conflict-free pair of paths), target
+//! reasoning (`conflict.rs`), rectangle, corridor and dependency splits (`symmetry.rs`), the
+//! incumbent (an upper bound from outside, see
 //! [`Options::incumbent_after`]: pruning and an early proof) and, with `suboptimality`, focal
 //! search at both levels (ECBS).
 //!
@@ -40,6 +42,8 @@ type NodeId = u32;
 const NO_PARENT: NodeId = NodeId::MAX;
 /// CT nodes a WDG 2-agent sub-search may expand before its lower bound is taken instead.
 const WDG_NODE_LIMIT: u64 = 64;
+/// Joint states a dependency check (two MDDs searched together) may visit before it gives up.
+const DEPENDENCY_STATE_LIMIT: usize = 200_000;
 
 struct Node {
     parent: NodeId,
@@ -122,6 +126,8 @@ pub(crate) struct Cbs<'a> {
     focal_lb: u64,
     mdds: FxMap<(usize, NodeId), Rc<Mdd>>,
     pair_weights: FxMap<(usize, NodeId, usize, NodeId), Option<u64>>,
+    /// [`Cbs::dependency`]'s answers, by the same key as `pair_weights`.
+    dependencies: FxMap<(usize, NodeId, usize, NodeId), u64>,
     corridor_times: CorridorTimes,
     incumbent: Option<Incumbent>,
     /// Asked after `options.incumbent_after` expanded CT nodes, then each time the count doubles.
@@ -166,6 +172,7 @@ impl<'a> Cbs<'a> {
             focal_lb: 0,
             mdds: FxMap::default(),
             pair_weights: FxMap::default(),
+            dependencies: FxMap::default(),
             corridor_times: CorridorTimes::default(),
             incumbent: None,
             incumbent_source: None,
@@ -590,30 +597,38 @@ impl<'a> Cbs<'a> {
             let symmetric = if !self.symmetry_on() {
                 None
             } else {
-                self.symmetric_split(&c, state).and_then(|split| {
-                    let grid = self.instance.grid();
-                    let raises = |i: usize| {
-                        let (agent, states) = split.forbidden(i);
-                        let mdd = if agent == c.a { &mdd_a } else { &mdd_b };
-                        !mdd.avoids(grid, &states)
-                    };
-                    let sym_class = match (raises(0), raises(1)) {
-                        (true, true) => Class::Cardinal,
-                        (false, false) => Class::Non,
-                        _ => Class::Semi,
-                    };
-                    (sym_class <= class).then_some((sym_class, split))
-                })
+                self.symmetric_split(&c, state, Some([&*mdd_a, &*mdd_b]))
+                    .and_then(|split| {
+                        let grid = self.instance.grid();
+                        let raises = |i: usize| {
+                            let (agent, states) = split.forbidden(i);
+                            let mdd = if agent == c.a { &mdd_a } else { &mdd_b };
+                            !mdd.avoids(grid, &states)
+                        };
+                        let sym_class = match (raises(0), raises(1)) {
+                            (true, true) => Class::Cardinal,
+                            (false, false) => Class::Non,
+                            _ => Class::Semi,
+                        };
+                        (sym_class <= class).then_some((sym_class, split))
+                    })
             };
-            match symmetric {
-                Some((sym_class, split)) => {
-                    classes.push(sym_class);
-                    splits.push(Some(split));
-                }
-                None => {
-                    classes.push(class);
-                    splits.push(None);
-                }
+            let (class, split) = match symmetric {
+                Some((sym_class, split)) => (sym_class, Some(split)),
+                None => (class, None),
+            };
+            let dependent = class != Class::Cardinal
+                && self.dependency_splits_on()
+                && self.dependency(c.a, c.b, state) > 0;
+            if dependent {
+                classes.push(Class::Cardinal);
+                splits.push(Some(Split::dependency(
+                    [c.a, c.b],
+                    [state.paths[c.a].arrival(), state.paths[c.b].arrival()],
+                )));
+            } else {
+                classes.push(class);
+                splits.push(split);
             }
         }
         self.stats.classify_s += started.elapsed().as_secs_f64();
@@ -624,18 +639,30 @@ impl<'a> Cbs<'a> {
         }
     }
 
+    /// Dependency splits need optimal paths and a uniform grid, where costing more is arriving
+    /// later (see [`Split::dependency`]).
+    fn dependency_splits_on(&self) -> bool {
+        self.options.dependency_splitting && self.optimal() && self.instance.grid().is_uniform()
+    }
+
     fn symmetry_on(&self) -> bool {
         self.options.rectangle_reasoning || self.options.corridor_reasoning
     }
 
-    /// A rectangle or corridor split of `c` under the node's paths, when the options allow one.
-    fn symmetric_split(&mut self, c: &Conflict, state: &State) -> Option<Split> {
+    /// A rectangle or corridor split of `c` under the node's paths, when the options allow one;
+    /// `mdds` are the agents' MDDs when the paths are optimal (they widen the rectangles).
+    fn symmetric_split(
+        &mut self,
+        c: &Conflict,
+        state: &State,
+        mdds: Option<[&Mdd; 2]>,
+    ) -> Option<Split> {
         let paths = [&*state.paths[c.a], &*state.paths[c.b]];
         let agents = [self.agents[c.a], self.agents[c.b]];
         let rectangle = self
             .options
             .rectangle_reasoning
-            .then(|| symmetry::rectangle(c, paths, agents, self.instance))
+            .then(|| symmetry::rectangle(c, paths, self.instance, mdds))
             .flatten();
         rectangle.or_else(|| {
             self.options
@@ -671,6 +698,7 @@ impl<'a> Cbs<'a> {
             // sub-search would repeat this very search at every node: CG's weight instead.
             let cg = self.options.heuristic == HighLevelHeuristic::Cg || self.agents.len() <= 2;
             let weight = match best {
+                Class::Non if self.optimal() => self.dependency(a, b, state),
                 Class::Non => 0,
                 // Unclassified, CG has no cardinal conflict to count.
                 _ if cg && !self.optimal() => 0,
@@ -682,6 +710,26 @@ impl<'a> Cbs<'a> {
             }
         }
         Some(heuristic::min_weighted_cover(&edges))
+    }
+
+    /// 1 when no optimal paths of `a` and `b` avoid each other (by their MDDs), else 0: a lower
+    /// bound on what the pair pays extra (the DG heuristic's edge), for pairs whose conflicts
+    /// are all non-cardinal and whose 2-agent CBS would stall on a plateau of equal cost.
+    fn dependency(&mut self, a: usize, b: usize, state: &State) -> u64 {
+        let (a, b) = (a.min(b), a.max(b));
+        let key = (a, state.versions[a], b, state.versions[b]);
+        if let Some(&d) = self.dependencies.get(&key) {
+            return d;
+        }
+        let (mdd_a, mdd_b) = (self.mdd(a, state), self.mdd(b, state));
+        self.stats.dependency_checks += 1;
+        let grid = self.instance.grid();
+        let d = match Mdd::compatible(&mdd_a, &mdd_b, grid, DEPENDENCY_STATE_LIMIT) {
+            Some(false) => 1,
+            Some(true) | None => 0,
+        };
+        self.dependencies.insert(key, d);
+        d
     }
 
     /// The extra cost agents `a` and `b` must pay to avoid each other, by a 2-agent CBS.
@@ -747,7 +795,7 @@ impl<'a> Cbs<'a> {
         // Unclassified (no MDDs): a symmetric split is still sound, so use one when it exists.
         let split = match splits.get_mut(best).and_then(Option::take) {
             Some(split) => Some(split),
-            None if !classified.done => self.symmetric_split(&chosen, state),
+            None if !classified.done => self.symmetric_split(&chosen, state, None),
             None => None,
         };
         self.stats.split_by_cardinality[class as usize] += 1;
@@ -775,6 +823,7 @@ impl<'a> Cbs<'a> {
                 match split.symmetry {
                     Symmetry::Rectangle => self.stats.rectangle_splits += 1,
                     Symmetry::Corridor => self.stats.corridor_splits += 1,
+                    Symmetry::Dependency => self.stats.dependency_splits += 1,
                 }
                 split.children
             }

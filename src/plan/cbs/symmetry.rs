@@ -1,5 +1,6 @@
 //! Symmetry reasoning: rectangle and corridor conflicts, each split by one pair of constraint
-//! sets instead of the many vertex splits the plain conflict would take.
+//! sets instead of the many vertex splits the plain conflict would take; and the split of two
+//! dependent agents.
 //!
 //! Both splits are *mutually disjunctive*: every pair of conflict-free paths satisfies at least
 //! one child, so no solution is lost. The arguments only use time (one step per move, starts at
@@ -16,6 +17,12 @@
 //!   `B_v` (the south side) the second: an agent at a barrier cell at `τ(c)` went there
 //!   monotonically (it cannot be there sooner), a west–east and a north–south crossing of `R`
 //!   share a cell, and both are there at the same `τ`: a collision.
+//!   On a uniform grid, with the MDDs, an agent's rectangle may start at an *entry*: an MDD
+//!   singleton `(e, t_e)` on its path from which it went straight to `v`. Its barrier then keeps
+//!   only the MDD's states: a path in such a state at `τ(c)`, continued by an optimal path, is
+//!   optimal (uniform costs), so it passed the singleton and went monotonically from `e` to `c`.
+//! - **Dependency** (not a symmetry, but split the same way): two agents whose MDDs hold no
+//!   conflict-free pair of paths each arrive later in one child (see [`Split::dependency`]).
 //! - **Corridor** (after Li et al. 2020): a conflict in a chain of cells with exactly two free
 //!   neighbours each, between end cells `e1`, `e2` (`k` steps apart), neither agent starting
 //!   inside. Agent `a` "not in `e2` during `0 ..= min(T'_a − 1, T_b + k)`", agent `b` "not in `e1`
@@ -25,17 +32,20 @@
 //!   after the earlier one's end + 1 + `k`.
 
 use super::conflict::{Conflict, Kind};
+use super::mdd::Mdd;
 use crate::plan::constraints::Constraint;
 use crate::plan::hash::FxMap;
 use crate::plan::instance::UNREACHABLE;
 use crate::plan::low_level::Path;
 use crate::plan::{CellId, Grid, Instance};
 
-/// Which symmetry a split breaks.
+/// Which reasoning a split comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Symmetry {
     Rectangle,
     Corridor,
+    /// Not a symmetry: two agents no pair of whose optimal paths avoids each other.
+    Dependency,
 }
 
 /// A symmetric split: the constraints each child adds, per local agent.
@@ -46,6 +56,19 @@ pub(crate) struct Split {
 }
 
 impl Split {
+    /// The split of two dependent agents (no pair of their optimal paths is conflict-free, see
+    /// `Mdd::compatible`) on a uniform grid, where an agent costs more exactly when it arrives
+    /// later: child 1 makes `agents[0]` arrive after `arrivals[0]`, child 2 `agents[1]` after
+    /// `arrivals[1]`. Every conflict-free pair of paths has one agent off its optimal cost, so
+    /// it meets a child, and each child raises its agent's cost: a cardinal split.
+    pub(crate) fn dependency(agents: [usize; 2], arrivals: [u32; 2]) -> Split {
+        let child = |i: usize| vec![(agents[i], Constraint::FinishAfter { t: arrivals[i] })];
+        Split {
+            symmetry: Symmetry::Dependency,
+            children: [child(0), child(1)],
+        }
+    }
+
     /// The `(cell, from, to)` states child `i` forbids its agent (for the MDD test).
     pub(crate) fn forbidden(&self, i: usize) -> (usize, Vec<(CellId, u32, u32)>) {
         let agent = self.children[i].first().map_or(0, |&(a, _)| a);
@@ -66,13 +89,13 @@ impl Split {
 #[derive(Default)]
 pub(crate) struct CorridorTimes(FxMap<(usize, CellId, CellId), (u32, bool)>);
 
-/// The rectangle split of `c`, if its agents' paths make one; local agents `c.a`, `c.b` have
-/// instance agents `agents`.
+/// The rectangle split of `c`, if its agents' paths make one. With `mdds` (the agents' MDDs, optimal paths) on a grid of uniform
+/// cost, an agent's rectangle may start at any MDD singleton on its path, not only at its start.
 pub(crate) fn rectangle(
     c: &Conflict,
     paths: [&Path; 2],
-    agents: [usize; 2],
     instance: &Instance,
+    mdds: Option<[&Mdd; 2]>,
 ) -> Option<Split> {
     let Kind::Vertex { cell: v, t } = c.kind else {
         return None;
@@ -83,13 +106,57 @@ pub(crate) fn rectangle(
         (i64::from(cell.x), i64::from(cell.y))
     };
     let v_xy = xy(v);
-    let starts = [xy(instance.start(agents[0])), xy(instance.start(agents[1]))];
-    // Both must have made only progress towards `v`.
-    for s in starts {
-        if (v_xy.0 - s.0).abs() + (v_xy.1 - s.1).abs() != i64::from(t) {
-            return None;
+    let manhattan = |a: (i64, i64), b: (i64, i64)| (a.0 - b.0).abs() + (a.1 - b.1).abs();
+    // Entries: the times an agent's rectangle may start at, earliest (largest rectangle) first.
+    // The start always qualifies when the path went straight from it to `v`; a later cell needs
+    // its MDD to make it a singleton (see the module docs for why, and why costs must be uniform).
+    let singletons = mdds.filter(|_| grid.is_uniform());
+    let entries = |i: usize| -> Vec<u32> {
+        let path = paths[i];
+        let mut out = Vec::new();
+        for e in (0..=t).rev() {
+            if manhattan(xy(path.at(e)), v_xy) != i64::from(t - e) {
+                break;
+            }
+            if e == 0 || singletons.is_some_and(|m| m[i].singleton(e) == Some(path.at(e))) {
+                out.push(e);
+            }
         }
-    }
+        out.reverse();
+        out.truncate(MAX_ENTRIES);
+        out
+    };
+    let (entries_0, entries_1) = (entries(0), entries(1));
+    entries_0.iter().find_map(|&e0| {
+        entries_1
+            .iter()
+            .find_map(|&e1| rectangle_from([e0, e1], c, paths, instance, singletons))
+    })
+}
+
+/// Entries per agent a rectangle search tries (the earliest ones, which give the largest).
+const MAX_ENTRIES: usize = 8;
+
+/// The rectangle split of `c` whose agents enter at times `entries` (each one a start or an MDD
+/// singleton of `mdds`), if the entries and paths make one.
+fn rectangle_from(
+    entries: [u32; 2],
+    c: &Conflict,
+    paths: [&Path; 2],
+    instance: &Instance,
+    mdds: Option<[&Mdd; 2]>,
+) -> Option<Split> {
+    let Kind::Vertex { cell: v, .. } = c.kind else {
+        return None;
+    };
+    let grid = instance.grid();
+    let xy = |id: CellId| {
+        let cell = grid.cell(id);
+        (i64::from(cell.x), i64::from(cell.y))
+    };
+    let v_xy = xy(v);
+    let entry_cells = [paths[0].at(entries[0]), paths[1].at(entries[1])];
+    let e = [xy(entry_cells[0]), xy(entry_cells[1])];
     let sign = |d: i64| d.signum();
     let orient = |d0: i64, d1: i64| match (sign(d0), sign(d1)) {
         (0, 0) => None,
@@ -97,8 +164,8 @@ pub(crate) fn rectangle(
         (s0, s1) if s0 == s1 => Some(s0),
         _ => None,
     };
-    let dx = orient(v_xy.0 - starts[0].0, v_xy.0 - starts[1].0)?;
-    let dy = orient(v_xy.1 - starts[0].1, v_xy.1 - starts[1].1)?;
+    let dx = orient(v_xy.0 - e[0].0, v_xy.0 - e[1].0)?;
+    let dy = orient(v_xy.1 - e[0].1, v_xy.1 - e[1].1)?;
     // Normalised coordinates: both agents head towards larger X and Y.
     let norm = |id: CellId| {
         let (x, y) = xy(id);
@@ -114,19 +181,28 @@ pub(crate) fn rectangle(
             u32::try_from(y).ok()?,
         ))
     };
-    let s = [
-        norm(instance.start(agents[0])),
-        norm(instance.start(agents[1])),
-    ];
-    // The horizontal agent starts west of the other (and so south of it, on one anti-diagonal).
-    let (h, w) = if s[0].0 < s[1].0 { (0, 1) } else { (1, 0) };
+    let s = [norm(entry_cells[0]), norm(entry_cells[1])];
+    // The horizontal agent enters west of (or level with) the other and south of (or level
+    // with) it; an entry north-west of the other's leaves no rectangle both cross.
+    let (h, w) = if s[0].0 <= s[1].0 && s[0].1 >= s[1].1 {
+        (0, 1)
+    } else if s[1].0 <= s[0].0 && s[1].1 >= s[0].1 {
+        (1, 0)
+    } else {
+        return None;
+    };
     let (sh, sw) = (s[h], s[w]);
+    if sh == sw {
+        return None;
+    }
     let rs = (sw.0, sh.1);
-    let prefix = |p: &Path| -> Vec<(i64, i64)> {
-        let mut out = vec![norm(p.cells[0])];
-        for &cell in &p.cells[1..] {
+    // Each path's monotone stretch from its entry on.
+    let stretch = |i: usize| -> Vec<(i64, i64)> {
+        let cells = &paths[i].cells;
+        let mut out = vec![s[i]];
+        for &cell in cells.iter().skip(entries[i] as usize + 1) {
             let (x, y) = norm(cell);
-            let &(px, py) = out.last().expect("starts with the start");
+            let &(px, py) = out.last().expect("starts with the entry");
             if (x, y) == (px + 1, py) || (x, y) == (px, py + 1) {
                 out.push((x, y));
             } else {
@@ -135,7 +211,7 @@ pub(crate) fn rectangle(
         }
         out
     };
-    let (ph, pw) = (prefix(paths[h]), prefix(paths[w]));
+    let (ph, pw) = (stretch(h), stretch(w));
     let end_h = *ph.last().expect("non-empty");
     let end_w = *pw.last().expect("non-empty");
     // Row of the horizontal agent when it first reaches column `x`, column of the vertical
@@ -162,22 +238,42 @@ pub(crate) fn rectangle(
     if gx == rs.0 && gy == rs.1 {
         return None;
     }
-    let level = sh.0 + sh.1;
-    let barrier = |cells: &mut dyn Iterator<Item = (i64, i64)>| -> Vec<Constraint> {
+    // Both agents are in cell (x, y) at `x + y - level` on their monotone stretches: the entries
+    // are synchronised, as both stretches reach `v` at the conflict's time.
+    let level = sh.0 + sh.1 - i64::from(entries[h]);
+    debug_assert_eq!(level, sw.0 + sw.1 - i64::from(entries[w]));
+    // An agent entering after its start is only barred from the MDD's states on the barrier:
+    // being there is what proves it came through its entry.
+    let barrier = |agent: usize, cells: &mut dyn Iterator<Item = (i64, i64)>| -> Vec<Constraint> {
+        let mdd = mdds.filter(|_| entries[agent] > 0).map(|m| m[agent]);
         cells
             .filter_map(|(x, y)| {
                 let cell = back(x, y)?;
                 grid.cost(cell)?;
-                Some(Constraint::Vertex {
-                    cell,
-                    t: u32::try_from(x + y - level).ok()?,
-                })
+                let t = u32::try_from(x + y - level).ok()?;
+                if mdd.is_some_and(|m| !m.contains(cell, t)) {
+                    return None;
+                }
+                Some(Constraint::Vertex { cell, t })
             })
             .collect()
     };
-    let east = barrier(&mut (rs.1..=gy).map(|y| (gx, y)));
-    let south = barrier(&mut (rs.0..=gx).map(|x| (x, gy)));
+    let east = barrier(h, &mut (rs.1..=gy).map(|y| (gx, y)));
+    let south = barrier(w, &mut (rs.0..=gx).map(|x| (x, gy)));
+    // Each child must exclude its agent's current path, or the split would not progress.
+    let crosses = |agent: usize, barrier: &[Constraint]| {
+        barrier.iter().any(|k| match *k {
+            Constraint::Vertex { cell, t } => paths[agent].at(t) == cell,
+            _ => false,
+        })
+    };
+    if !crosses(h, &east) || !crosses(w, &south) {
+        return None;
+    }
     let local = [c.a, c.b];
+    if std::env::var_os("SF_GR").is_some() {
+        eprintln!("GR entries {:?}", entries);
+    }
     Some(Split {
         symmetry: Symmetry::Rectangle,
         children: [
