@@ -126,8 +126,8 @@ pub(crate) struct Cbs<'a> {
     focal_lb: u64,
     mdds: FxMap<(usize, NodeId), Rc<Mdd>>,
     pair_weights: FxMap<(usize, NodeId, usize, NodeId), Option<u64>>,
-    /// [`Cbs::dependency`]'s answers, by the same key as `pair_weights`.
-    dependencies: FxMap<(usize, NodeId, usize, NodeId), u64>,
+    /// [`Cbs::dependent`]'s answers, by the same key as `pair_weights`.
+    dependencies: FxMap<(usize, NodeId, usize, NodeId), Option<bool>>,
     corridor_times: CorridorTimes,
     incumbent: Option<Incumbent>,
     /// Asked after `options.incumbent_after` expanded CT nodes, then each time the count doubles.
@@ -136,6 +136,8 @@ pub(crate) struct Cbs<'a> {
     /// Bytes held by the CT nodes and the MDD cache, estimated as they are stored; the search
     /// halts past `options.memory_limit` instead of exhausting the machine.
     memory: usize,
+    /// Paths the root takes instead of planning (a WDG pair search starts from the node's).
+    root_paths: Option<Vec<Rc<Path>>>,
     pub(crate) stats: Stats,
 }
 
@@ -177,9 +179,20 @@ impl<'a> Cbs<'a> {
             incumbent: None,
             incumbent_source: None,
             next_incumbent_at: 0,
+            root_paths: None,
             memory: 0,
             stats,
         }
+    }
+
+    /// The search starting from `paths`, each optimal for its agent under its base constraints,
+    /// with their MDDs: a WDG pair search under a node's constraints reuses the node's.
+    fn starting_from(mut self, paths: Vec<Rc<Path>>, mdds: Vec<Rc<Mdd>>) -> Cbs<'a> {
+        for (local, mdd) in mdds.into_iter().enumerate() {
+            self.mdds.insert((local, NO_PARENT), mdd);
+        }
+        self.root_paths = Some(paths);
+        self
     }
 
     /// The search with `source` to ask for an incumbent (see [`Options::incumbent_after`]).
@@ -490,11 +503,15 @@ impl<'a> Cbs<'a> {
     }
 
     fn root(&mut self) -> Result<Node, PlanError> {
-        let mut planned: Vec<Path> = Vec::with_capacity(self.agents.len());
+        let mut planned: Vec<Rc<Path>> = Vec::with_capacity(self.agents.len());
         let mut lbs = Vec::with_capacity(self.agents.len());
-        for local in 0..self.agents.len() {
+        if let Some(paths) = self.root_paths.take() {
+            lbs = paths.iter().map(|p| p.cost).collect();
+            planned = paths;
+        }
+        for local in planned.len()..self.agents.len() {
             let cat = if self.options.conflict_avoidance {
-                Cat::new(self.instance.grid().n_cells(), &planned)
+                Cat::new(self.instance.grid().n_cells(), planned.iter().map(|p| &**p))
             } else {
                 Cat::default()
             };
@@ -515,7 +532,7 @@ impl<'a> Cbs<'a> {
                     .plan(local, &base, &cat, None)
                     .ok_or(PlanError::Infeasible)?,
             };
-            planned.push(path);
+            planned.push(Rc::new(path));
             lbs.push(lb);
         }
         let mut conflicts = Vec::new();
@@ -541,7 +558,7 @@ impl<'a> Cbs<'a> {
                 .into_iter()
                 .zip(lbs)
                 .enumerate()
-                .map(|(a, (p, lb))| (a, Rc::new(p), lb))
+                .map(|(a, (p, lb))| (a, p, lb))
                 .collect(),
             cost,
             lb,
@@ -619,7 +636,7 @@ impl<'a> Cbs<'a> {
             };
             let dependent = class != Class::Cardinal
                 && self.dependency_splits_on()
-                && self.dependency(c.a, c.b, state) > 0;
+                && self.dependent(c.a, c.b, state) == Some(true);
             if dependent {
                 classes.push(Class::Cardinal);
                 splits.push(Some(Split::dependency(
@@ -698,11 +715,15 @@ impl<'a> Cbs<'a> {
             // sub-search would repeat this very search at every node: CG's weight instead.
             let cg = self.options.heuristic == HighLevelHeuristic::Cg || self.agents.len() <= 2;
             let weight = match best {
-                Class::Non if self.optimal() => self.dependency(a, b, state),
+                Class::Non if self.optimal() => {
+                    u64::from(self.dependent(a, b, state) == Some(true))
+                }
                 Class::Non => 0,
                 // Unclassified, CG has no cardinal conflict to count.
                 _ if cg && !self.optimal() => 0,
                 class if cg => u64::from(class == Class::Cardinal),
+                // Optimal paths that avoid each other: the pair pays nothing extra.
+                Class::Semi if self.optimal() && self.dependent(a, b, state) == Some(false) => 0,
                 _ => self.pair_weight(a, b, state)?,
             };
             if weight > 0 {
@@ -712,10 +733,10 @@ impl<'a> Cbs<'a> {
         Some(heuristic::min_weighted_cover(&edges))
     }
 
-    /// 1 when no optimal paths of `a` and `b` avoid each other (by their MDDs), else 0: a lower
-    /// bound on what the pair pays extra (the DG heuristic's edge), for pairs whose conflicts
-    /// are all non-cardinal and whose 2-agent CBS would stall on a plateau of equal cost.
-    fn dependency(&mut self, a: usize, b: usize, state: &State) -> u64 {
+    /// Whether no optimal paths of `a` and `b` avoid each other (by their MDDs): `Some(true)`
+    /// means the pair pays at least 1 extra (the DG heuristic's edge), `Some(false)` that it
+    /// pays nothing extra, `None` that the joint search gave up.
+    fn dependent(&mut self, a: usize, b: usize, state: &State) -> Option<bool> {
         let (a, b) = (a.min(b), a.max(b));
         let key = (a, state.versions[a], b, state.versions[b]);
         if let Some(&d) = self.dependencies.get(&key) {
@@ -724,10 +745,7 @@ impl<'a> Cbs<'a> {
         let (mdd_a, mdd_b) = (self.mdd(a, state), self.mdd(b, state));
         self.stats.dependency_checks += 1;
         let grid = self.instance.grid();
-        let d = match Mdd::compatible(&mdd_a, &mdd_b, grid, DEPENDENCY_STATE_LIMIT) {
-            Some(false) => 1,
-            Some(true) | None => 0,
-        };
+        let d = Mdd::compatible(&mdd_a, &mdd_b, grid, DEPENDENCY_STATE_LIMIT).map(|c| !c);
         self.dependencies.insert(key, d);
         d
     }
@@ -751,6 +769,13 @@ impl<'a> Cbs<'a> {
         let agents = vec![self.agents[a], self.agents[b]];
         let base = vec![state.constraints[a].clone(), state.constraints[b].clone()];
         let mut sub = Cbs::new(self.instance, &options, agents, base);
+        // Optimal mode: the node's paths are optimal under these constraints, so the pair search
+        // starts from them and their MDDs instead of planning both again.
+        if self.optimal() {
+            let paths = vec![Rc::clone(&state.paths[a]), Rc::clone(&state.paths[b])];
+            let mdds = vec![self.mdd(a, state), self.mdd(b, state)];
+            sub = sub.starting_from(paths, mdds);
+        }
         // The agents' own bounds: in focal mode their paths may cost more than that.
         let separate = state.lbs[a] + state.lbs[b];
         let weight = match sub.run() {
