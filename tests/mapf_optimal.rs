@@ -25,10 +25,10 @@ fn optimal_mode_matches_the_known_optimal_soc_up_to_20_agents() {
     check(20);
 }
 
-/// All 39. Some instances with 50 and 100 agents do not finish in minutes yet (den520d random-1
-/// with 100 agents among them), so this one runs with `--ignored` until the solver is faster.
+/// All 39. room-64-64-8 random-1 with 50 agents does not finish in minutes yet (the other 38
+/// take about a minute together in release), so this one runs with `--ignored` until it does.
 #[test]
-#[ignore = "some 50- and 100-agent instances do not finish in minutes yet"]
+#[ignore = "room-64-64-8 random-1 K=50 does not finish in minutes yet"]
 fn optimal_mode_matches_every_known_optimal_soc() {
     check(usize::MAX);
 }
