@@ -224,9 +224,10 @@ fn shaped_case() -> impl Strategy<Value = Case> {
 
 /// Rooms entered through doors, where rectangles start at an MDD singleton (the door) rather
 /// than at the start: a room (3–5 × 3–5) with a west and a north door, each reached by a corridor
-/// that first runs along the wall (so no path is monotone from its start), the two agents' goals
-/// on the far walls or inside, a few random cells flipped (closed in the room, opened in the walls), a third agent inside the smaller rooms,
-/// and uniform costs in three cases of four.
+/// along the wall (when it runs away from the way the agent then goes, no path is monotone from
+/// its start), lengths chosen so both agents reach their doors in step, the two agents' goals on
+/// the far walls or inside, a few random cells flipped (closed in the room, opened in the walls),
+/// a third agent inside the smaller rooms, and uniform costs in three cases of four.
 fn door_case() -> impl Strategy<Value = Case> {
     (
         3u32..=5,

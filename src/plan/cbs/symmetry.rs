@@ -89,8 +89,9 @@ impl Split {
 #[derive(Default)]
 pub(crate) struct CorridorTimes(FxMap<(usize, CellId, CellId), (u32, bool)>);
 
-/// The rectangle split of `c`, if its agents' paths make one. With `mdds` (the agents' MDDs, optimal paths) on a grid of uniform
-/// cost, an agent's rectangle may start at any MDD singleton on its path, not only at its start.
+/// The rectangle split of `c`, if its agents' paths make one. With `mdds` (the agents' MDDs, for
+/// optimal paths) on a grid of uniform cost, an agent's rectangle may start at an MDD singleton
+/// on its path, not only at its start.
 pub(crate) fn rectangle(
     c: &Conflict,
     paths: [&Path; 2],
@@ -271,9 +272,6 @@ fn rectangle_from(
         return None;
     }
     let local = [c.a, c.b];
-    if std::env::var_os("SF_GR").is_some() {
-        eprintln!("GR entries {:?}", entries);
-    }
     Some(Split {
         symmetry: Symmetry::Rectangle,
         children: [
