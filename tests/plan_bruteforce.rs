@@ -257,24 +257,20 @@ fn door_case() -> impl Strategy<Value = Case> {
             let (ya, xb) = (3 + da, 3 + db);
             set(2, ya);
             set(xb, 2);
-            let run_a: Vec<u32> = (0..=la)
-                .map(|i| {
-                    if sides[0] {
-                        ya.saturating_sub(i).max(1)
-                    } else {
-                        (ya + i).min(height - 2)
-                    }
-                })
-                .collect();
-            let run_b: Vec<u32> = (0..=lb)
-                .map(|i| {
-                    if sides[1] {
-                        xb.saturating_sub(i).max(1)
-                    } else {
-                        (xb + i).min(width - 2)
-                    }
-                })
-                .collect();
+            // `len + 1` cells from `from` on, towards 0 or away from it, kept within `1 ..= last`.
+            let run = |from: u32, len: u32, towards_zero: bool, last: u32| -> Vec<u32> {
+                (0..=len)
+                    .map(|i| {
+                        if towards_zero {
+                            from.saturating_sub(i).max(1)
+                        } else {
+                            (from + i).min(last)
+                        }
+                    })
+                    .collect()
+            };
+            let run_a = run(ya, la, sides[0], height - 2);
+            let run_b = run(xb, lb, sides[1], width - 2);
             run_a.iter().for_each(|&y| set(1, y));
             run_b.iter().for_each(|&x| set(x, 1));
             let start_a = Cell::new(1, *run_a.last().unwrap());

@@ -102,10 +102,7 @@ pub(crate) fn rectangle(
         return None;
     };
     let grid = instance.grid();
-    let xy = |id: CellId| {
-        let cell = grid.cell(id);
-        (i64::from(cell.x), i64::from(cell.y))
-    };
+    let xy = |id: CellId| coordinates(grid, id);
     let v_xy = xy(v);
     let manhattan = |a: (i64, i64), b: (i64, i64)| (a.0 - b.0).abs() + (a.1 - b.1).abs();
     // Entries: the times an agent's rectangle may start at, earliest (largest rectangle) first.
@@ -131,31 +128,31 @@ pub(crate) fn rectangle(
     entries_0.iter().find_map(|&e0| {
         entries_1
             .iter()
-            .find_map(|&e1| rectangle_from([e0, e1], c, paths, instance, singletons))
+            .find_map(|&e1| rectangle_from([e0, e1], c, v_xy, paths, instance, singletons))
     })
+}
+
+/// The column and row of `id`, signed (rectangles mirror them).
+fn coordinates(grid: &Grid, id: CellId) -> (i64, i64) {
+    let cell = grid.cell(id);
+    (i64::from(cell.x), i64::from(cell.y))
 }
 
 /// Entries per agent a rectangle search tries (the earliest ones, which give the largest).
 const MAX_ENTRIES: usize = 8;
 
-/// The rectangle split of `c` whose agents enter at times `entries` (each one a start or an MDD
-/// singleton of `mdds`), if the entries and paths make one.
+/// The rectangle split of vertex conflict `c` (at `v_xy`) whose agents enter at times `entries`
+/// (each one a start or an MDD singleton of `mdds`), if the entries and paths make one.
 fn rectangle_from(
     entries: [u32; 2],
     c: &Conflict,
+    v_xy: (i64, i64),
     paths: [&Path; 2],
     instance: &Instance,
     mdds: Option<[&Mdd; 2]>,
 ) -> Option<Split> {
-    let Kind::Vertex { cell: v, .. } = c.kind else {
-        return None;
-    };
     let grid = instance.grid();
-    let xy = |id: CellId| {
-        let cell = grid.cell(id);
-        (i64::from(cell.x), i64::from(cell.y))
-    };
-    let v_xy = xy(v);
+    let xy = |id: CellId| coordinates(grid, id);
     let entry_cells = [paths[0].at(entries[0]), paths[1].at(entries[1])];
     let e = [xy(entry_cells[0]), xy(entry_cells[1])];
     let sign = |d: i64| d.signum();
