@@ -742,6 +742,16 @@ impl<'a> Cbs<'a> {
         if let Some(&d) = self.dependencies.get(&key) {
             return d;
         }
+        // Past the deadline a node's many checks would delay the halt (real-time mode's CBS
+        // share must stop on time): claim nothing, and do not remember it.
+        if self
+            .options
+            .halt
+            .deadline
+            .is_some_and(|d| Instant::now() >= d)
+        {
+            return None;
+        }
         let (mdd_a, mdd_b) = (self.mdd(a, state), self.mdd(b, state));
         self.stats.dependency_checks += 1;
         let grid = self.instance.grid();
