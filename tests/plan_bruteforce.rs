@@ -544,13 +544,7 @@ type Task = ((u32, u32), (u32, u32));
 /// the plan's statistics.
 fn solve_hand_made(map: &str, agents: &[Task], options: &Options) -> plan::Stats {
     let grid = Grid::from_ascii(map).unwrap();
-    let agents: Vec<Agent> = agents
-        .iter()
-        .enumerate()
-        .map(|(i, &((sx, sy), (gx, gy)))| {
-            Agent::new(format!("a{i}"), Cell::new(sx, sy), Cell::new(gx, gy))
-        })
-        .collect();
+    let agents = hand_made_agents(agents);
     let (width, height) = (grid.width(), grid.height());
     let costs: Vec<Option<u32>> = (0..height)
         .flat_map(|y| (0..width).map(move |x| Cell::new(x, y)))
@@ -562,6 +556,17 @@ fn solve_hand_made(map: &str, agents: &[Task], options: &Options) -> plan::Stats
     assert_eq!(plan.soc, optimum);
     assert_eq!(plan::validate(&instance, &plan.paths).unwrap().soc, optimum);
     plan.stats
+}
+
+/// Agents `a0`, `a1`, … with these starts and goals.
+fn hand_made_agents(tasks: &[Task]) -> Vec<Agent> {
+    tasks
+        .iter()
+        .enumerate()
+        .map(|(i, &((sx, sy), (gx, gy)))| {
+            Agent::new(format!("a{i}"), Cell::new(sx, sy), Cell::new(gx, gy))
+        })
+        .collect()
 }
 
 #[test]
@@ -607,14 +612,7 @@ fn rectangles_start_at_the_doors_of_a_room() {
     // no door anchors, and 200 CT nodes of vertex splits do not finish what three did.
     let weighted = room.replacen("@@@@....@@@@@", "@@@@...2@@@@@", 1);
     let grid = Grid::from_ascii(&weighted).unwrap();
-    let agents = agents
-        .iter()
-        .enumerate()
-        .map(|(i, &((sx, sy), (gx, gy)))| {
-            Agent::new(format!("a{i}"), Cell::new(sx, sy), Cell::new(gx, gy))
-        })
-        .collect();
-    let instance = Instance::new(grid, agents).unwrap();
+    let instance = Instance::new(grid, hand_made_agents(&agents)).unwrap();
     let halt = Halt {
         deadline: None,
         max_expansions: Some(200),

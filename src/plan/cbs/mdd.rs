@@ -282,8 +282,8 @@ impl Mdd {
     /// have made its final arrival before `t` (and sits there).
     fn cells_at(&self, t: usize) -> impl Iterator<Item = CellId> + '_ {
         let level = self.levels.get(t).map_or(&[][..], Vec::as_slice);
-        let sitting =
-            (self.first_arrival as usize) < t && level.iter().all(|s| s.cell != self.goal);
+        // The goal may then be listed twice; the callers only ask whether a cell is there.
+        let sitting = (self.first_arrival as usize) < t;
         level
             .iter()
             .map(|s| s.cell)

@@ -197,15 +197,14 @@ fn rectangle_from(
     // Each path's monotone stretch from its entry on.
     let stretch = |i: usize| -> Vec<(i64, i64)> {
         let cells = &paths[i].cells;
-        let mut out = vec![s[i]];
+        let (mut at, mut out) = (s[i], vec![s[i]]);
         for &cell in cells.iter().skip(entries[i] as usize + 1) {
-            let (x, y) = norm(cell);
-            let &(px, py) = out.last().expect("starts with the entry");
-            if (x, y) == (px + 1, py) || (x, y) == (px, py + 1) {
-                out.push((x, y));
-            } else {
+            let next = norm(cell);
+            if next != (at.0 + 1, at.1) && next != (at.0, at.1 + 1) {
                 break;
             }
+            out.push(next);
+            at = next;
         }
         out
     };
