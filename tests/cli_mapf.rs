@@ -55,3 +55,29 @@ fn mapf_writes_optimal_paths_that_validate_accepts_and_validate_rejects_a_mismat
     assert_eq!(wrong_k.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&wrong_k.stderr).contains("expected 11 paths"));
 }
+
+#[test]
+fn a_halted_mapf_run_reports_its_bound_and_what_the_search_did() {
+    let Some(shared) = support::require_shared("cli_mapf") else {
+        return;
+    };
+    let bench = shared.join("mapf_bench");
+    // 200 agents in the maze: far beyond any optimal solver in a second.
+    let halted = assert_cmd::Command::cargo_bin("sitefleet")
+        .unwrap()
+        .arg("mapf")
+        .arg("--map")
+        .arg(bench.join("maze-32-32-2.map"))
+        .arg("--scen")
+        .arg(bench.join("maze-32-32-2-random-1.scen"))
+        .args(["--agents", "200", "--time-limit", "1", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(halted.status.code(), Some(1));
+    let json: serde_json::Value = serde_json::from_slice(&halted.stdout).unwrap();
+    assert_eq!(json["solved"], false);
+    assert!(json["lower_bound"].as_u64().unwrap() > 0);
+    let stats = &json["stats"];
+    assert!(stats["nodes_generated"].as_u64().unwrap() >= 1, "{json}");
+    assert!(stats["low_level_calls"].as_u64().unwrap() >= 200, "{json}");
+}

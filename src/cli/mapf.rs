@@ -116,6 +116,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             lower_bound,
             upper_bound,
             runtime_s,
+            stats,
         }) => {
             if args.json {
                 let report = serde_json::json!({
@@ -125,6 +126,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                     "upper_bound": upper_bound,
                     "agents": instance.n_agents(),
                     "runtime_s": runtime_s,
+                    "stats": stats,
                 });
                 println!("{report}");
             }

@@ -145,6 +145,7 @@ pub fn plan(instance: &Instance, settings: &PlanSettings) -> Result<Planned, Pla
             lower_bound: answer.plan.lower_bound,
             upper_bound: None,
             runtime_s: answer.runtime_s,
+            stats: None,
         });
     }
     let held_back = answer

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::Cell;
+use super::{Cell, Stats};
 
 /// An error of the planning layer: bad grids, bad agents, bad MovingAI files, a halted search.
 #[derive(Debug, thiserror::Error)]
@@ -104,6 +104,9 @@ pub enum PlanError {
         upper_bound: Option<u64>,
         /// Seconds spent.
         runtime_s: f64,
+        /// What the CBS search did before it halted, when one ran (what `mapf --json` and the
+        /// benchmark's `-v` report, and what the real-time strategies rank machines by).
+        stats: Option<Box<Stats>>,
     },
     /// A file that cannot be read.
     #[error("cannot read {}: {source}", path.display())]

@@ -109,16 +109,6 @@ pub(crate) fn solve_constrained(
     options: &Options,
     base: Vec<Vec<Constraint>>,
 ) -> Result<Plan, PlanError> {
-    solve_tallied(instance, options, base).map_err(|(e, _)| e)
-}
-
-/// [`solve_constrained`] that, when it fails (e.g. halts), also hands back the search's
-/// statistics: the initial and the resolved conflicts the real-time strategies rank machines by.
-pub(crate) fn solve_tallied(
-    instance: &Instance,
-    options: &Options,
-    base: Vec<Vec<Constraint>>,
-) -> Result<Plan, (PlanError, Box<Stats>)> {
     let started = Instant::now();
     let agents: Vec<usize> = (0..instance.n_agents()).collect();
     let unconstrained = base.iter().all(Vec::is_empty);
@@ -128,20 +118,18 @@ pub(crate) fn solve_tallied(
         let source = Box::new(move |halt: &Halt| anytime.round(halt));
         search = search.with_incumbent_source(source);
     }
-    let outcome = search.run().map_err(|e| {
-        let error = match e {
-            PlanError::Halted {
-                lower_bound,
-                upper_bound,
-                ..
-            } => PlanError::Halted {
-                lower_bound,
-                upper_bound,
-                runtime_s: started.elapsed().as_secs_f64(),
-            },
-            other => other,
-        };
-        (error, Box::new(search.stats.clone()))
+    let outcome = search.run().map_err(|e| match e {
+        PlanError::Halted {
+            lower_bound,
+            upper_bound,
+            ..
+        } => PlanError::Halted {
+            lower_bound,
+            upper_bound,
+            runtime_s: started.elapsed().as_secs_f64(),
+            stats: Some(Box::new(search.stats.clone())),
+        },
+        other => other,
     })?;
     let mut found = outcome.paths;
     let proven = found.iter().map(|p| p.cost).sum::<u64>() <= outcome.lower_bound;

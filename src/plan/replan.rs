@@ -246,6 +246,7 @@ fn replan_within(
                 .sum(),
             upper_bound: None,
             runtime_s: 0.0,
+            stats: None,
         });
     }
     let options = RealtimeOptions {
@@ -271,6 +272,7 @@ fn complete(answer: realtime::RealtimePlan) -> Result<Plan, PlanError> {
             lower_bound: answer.plan.lower_bound,
             upper_bound: None,
             runtime_s: answer.runtime_s,
+            stats: None,
         })
     }
 }

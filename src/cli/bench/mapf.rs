@@ -232,13 +232,20 @@ fn bench_one(
         Err(PlanError::Halted {
             lower_bound,
             upper_bound,
+            stats,
             ..
         }) => {
             // An unproven incumbent's cost, in brackets.
             let soc = upper_bound.map_or("-".to_string(), |u| format!("({u})"));
+            let searched = stats.map_or("-".to_string(), |s| {
+                format!(
+                    "{:>9} {:>6} {:>6} {:>6}",
+                    s.nodes_expanded, s.rectangle_splits, s.corridor_splits, s.dependency_splits
+                )
+            });
             println!(
-                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {soc:>8} {lower_bound:>8} {:>9}",
-                "no", "-"
+                "{map:<24} {scen:<9} {k:>4} {:>6} {seconds:>9.3} {soc:>8} {lower_bound:>8} {searched:>9}",
+                "no"
             );
         }
         Err(e) => {

@@ -243,6 +243,7 @@ impl<'a> Cbs<'a> {
                     lower_bound: self.lower_bound(),
                     upper_bound: self.incumbent.as_ref().map(|i| i.soc),
                     runtime_s: 0.0,
+                    stats: None,
                 });
             }
             if self.incumbent_source.is_some()

@@ -344,6 +344,7 @@ pub fn solve_released(
                     lower_bound,
                     upper_bound: None,
                     runtime_s: clock.elapsed_s(),
+                    stats: None,
                 });
             }
             lacam::Outcome::Partial(configs) => {
@@ -551,9 +552,13 @@ fn run_cbs(
         incumbent_after: None,
         ..Options::default().with_halt(halt)
     };
-    match super::solve_tallied(instance, &cbs_options, base) {
+    match super::solve_constrained(instance, &cbs_options, base) {
         Ok(plan) => Ok(Some(Ok(plan))),
-        Err((PlanError::Halted { lower_bound, .. }, stats)) => {
+        Err(PlanError::Halted {
+            lower_bound,
+            stats: Some(stats),
+            ..
+        }) => {
             // Strategy 1 counts over the initial and the updated conflicts, as CBS met them.
             let mut pairs = stats.initial_conflicts.by_pair.clone();
             for (&pair, &count) in &stats.resolved_conflicts.by_pair {
@@ -561,7 +566,7 @@ fn run_cbs(
             }
             Ok(Some(Err((lower_bound, pairs, *stats))))
         }
-        Err((e, _)) => Err(e),
+        Err(e) => Err(e),
     }
 }
 
