@@ -9,7 +9,7 @@ use super::CellId;
 use super::hash::{FxMap, FxSet};
 
 /// One constraint on one agent.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Constraint {
     /// The agent is not in `cell` at time `t`. On its own goal this forces a later final arrival.
     Vertex {

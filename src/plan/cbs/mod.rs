@@ -12,8 +12,10 @@
 //! search at both levels (ECBS).
 //!
 //! CT nodes live in an arena and store only what they change: the constraints they add and the
-//! paths they replan; a node's full state is rebuilt by walking to the root. MDDs are cached per
-//! agent and constraint set, named by the CT node that last constrained the agent.
+//! paths they replan; a node's full state is rebuilt by walking to the root. MDDs, dependency
+//! checks and WDG pair weights are cached per agent (or pair) and constraint set, and equal sets
+//! share one id in whatever order a branch added them, since other branches keep meeting the
+//! same sets (`docs/planning.md` has the numbers).
 //!
 //! Invariants: deterministic (ties broken by `f`, then fewer conflicts, then node id; no RNG);
 //! in optimal mode every node's paths are cost-optimal under its constraints, so MDDs and
@@ -40,6 +42,10 @@ use super::{HighLevelHeuristic, InitialPaths, Instance, Options, PlanError, Stat
 
 type NodeId = u32;
 const NO_PARENT: NodeId = NodeId::MAX;
+/// An agent's set of added constraints, interned (see [`Cbs::sets`]).
+type SetId = u32;
+/// The set of an agent no CT node has constrained (only its base constraints bind it).
+const UNCONSTRAINED: SetId = SetId::MAX;
 /// CT nodes a WDG 2-agent sub-search may expand before its lower bound is taken instead.
 const WDG_NODE_LIMIT: u64 = 64;
 /// Joint states a dependency check (two MDDs searched together) may visit before it gives up.
@@ -91,8 +97,9 @@ struct State {
     paths: Vec<Rc<Path>>,
     lbs: Vec<u64>,
     constraints: Vec<Vec<Constraint>>,
-    /// Per agent, the CT node that last constrained it (names its constraint set).
-    versions: Vec<NodeId>,
+    /// Per agent, the id of its constraint set: what the MDD, dependency and pair-weight caches
+    /// are keyed by.
+    sets: Vec<SetId>,
 }
 
 /// Where the search gets its incumbents: each call returns a complete conflict-free plan (one
@@ -124,10 +131,14 @@ pub(crate) struct Cbs<'a> {
     /// Focal mode: the open nodes with cost ≤ w × the least lower bound, by conflicts then cost.
     focal: BTreeSet<(usize, u64, NodeId)>,
     focal_lb: u64,
-    mdds: FxMap<(usize, NodeId), Rc<Mdd>>,
-    pair_weights: FxMap<(usize, NodeId, usize, NodeId), Option<u64>>,
+    /// Each local agent's sets of constraints added by CT nodes, sorted, and their ids. Different
+    /// branches of the tree often add the same constraints in different orders; with one id
+    /// for equal sets, what was computed for the set in one branch serves the others.
+    sets: FxMap<(usize, Vec<Constraint>), SetId>,
+    mdds: FxMap<(usize, SetId), Rc<Mdd>>,
+    pair_weights: FxMap<(usize, SetId, usize, SetId), Option<u64>>,
     /// [`Cbs::dependent`]'s answers, by the same key as `pair_weights`.
-    dependencies: FxMap<(usize, NodeId, usize, NodeId), Option<bool>>,
+    dependencies: FxMap<(usize, SetId, usize, SetId), Option<bool>>,
     corridor_times: CorridorTimes,
     incumbent: Option<Incumbent>,
     /// Asked after `options.incumbent_after` expanded CT nodes, then each time the count doubles.
@@ -172,6 +183,7 @@ impl<'a> Cbs<'a> {
             open: BTreeSet::new(),
             focal: BTreeSet::new(),
             focal_lb: 0,
+            sets: FxMap::default(),
             mdds: FxMap::default(),
             pair_weights: FxMap::default(),
             dependencies: FxMap::default(),
@@ -189,7 +201,7 @@ impl<'a> Cbs<'a> {
     /// with their MDDs: a WDG pair search under a node's constraints reuses the node's.
     fn starting_from(mut self, paths: Vec<Rc<Path>>, mdds: Vec<Rc<Mdd>>) -> Cbs<'a> {
         for (local, mdd) in mdds.into_iter().enumerate() {
-            self.mdds.insert((local, NO_PARENT), mdd);
+            self.mdds.insert((local, UNCONSTRAINED), mdd);
         }
         self.root_paths = Some(paths);
         self
@@ -432,12 +444,11 @@ impl<'a> Cbs<'a> {
         }
     }
 
-    fn state(&self, id: NodeId) -> State {
+    fn state(&mut self, id: NodeId) -> State {
         let n = self.agents.len();
         let mut paths: Vec<Option<Rc<Path>>> = vec![None; n];
         let mut lbs = vec![0; n];
         let mut constraints = self.base.clone();
-        let mut versions = vec![NO_PARENT; n];
         let mut at = id;
         while at != NO_PARENT {
             let node = &self.nodes[at as usize];
@@ -449,12 +460,12 @@ impl<'a> Cbs<'a> {
             }
             for &(agent, constraint) in &node.added {
                 constraints[agent].push(constraint);
-                if versions[agent] == NO_PARENT {
-                    versions[agent] = at;
-                }
             }
             at = node.parent;
         }
+        let sets = (0..n)
+            .map(|agent| self.set_id(agent, &constraints[agent][self.base[agent].len()..]))
+            .collect();
         State {
             // The root plans every agent, so each has a path on the way up.
             paths: paths
@@ -470,8 +481,24 @@ impl<'a> Cbs<'a> {
                 .collect(),
             lbs,
             constraints,
-            versions,
+            sets,
         }
+    }
+
+    /// The id of `local`'s set of `added` constraints (in any order), new if the set is.
+    fn set_id(&mut self, local: usize, added: &[Constraint]) -> SetId {
+        if added.is_empty() {
+            return UNCONSTRAINED;
+        }
+        let mut sorted = added.to_vec();
+        sorted.sort_unstable();
+        let next = self.sets.len() as SetId;
+        let bytes = size_of::<(usize, Vec<Constraint>, SetId)>() + size_of_val(&sorted[..]);
+        let memory = &mut self.memory;
+        *self.sets.entry((local, sorted)).or_insert_with(|| {
+            *memory += bytes;
+            next
+        })
     }
 
     /// Plans one agent under `constraints`, against the CAT; returns the path and its lower bound.
@@ -570,7 +597,7 @@ impl<'a> Cbs<'a> {
     }
 
     fn mdd(&mut self, local: usize, state: &State) -> Rc<Mdd> {
-        let key = (local, state.versions[local]);
+        let key = (local, state.sets[local]);
         if let Some(mdd) = self.mdds.get(&key) {
             return Rc::clone(mdd);
         }
@@ -739,7 +766,7 @@ impl<'a> Cbs<'a> {
     /// pays nothing extra, `None` that the joint search gave up.
     fn dependent(&mut self, a: usize, b: usize, state: &State) -> Option<bool> {
         let (a, b) = (a.min(b), a.max(b));
-        let key = (a, state.versions[a], b, state.versions[b]);
+        let key = (a, state.sets[a], b, state.sets[b]);
         if let Some(&d) = self.dependencies.get(&key) {
             return d;
         }
@@ -763,7 +790,7 @@ impl<'a> Cbs<'a> {
 
     /// The extra cost agents `a` and `b` must pay to avoid each other, by a 2-agent CBS.
     fn pair_weight(&mut self, a: usize, b: usize, state: &State) -> Option<u64> {
-        let key = (a, state.versions[a], b, state.versions[b]);
+        let key = (a, state.sets[a], b, state.sets[b]);
         if let Some(&w) = self.pair_weights.get(&key) {
             return w;
         }
@@ -1004,4 +1031,33 @@ fn record(tally: &mut ConflictTally, c: &Conflict, agents: &[usize], instance: &
     tally.by_agent[a] += 1;
     tally.by_agent[b] += 1;
     *tally.by_pair.entry((a.min(b), a.max(b))).or_default() += 1;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Agent, Cell, CellId, Grid};
+
+    #[test]
+    fn equal_constraint_sets_share_an_id_whatever_their_order() {
+        let grid = Grid::from_ascii("....").unwrap();
+        let agents = vec![
+            Agent::new("a", Cell::new(0, 0), Cell::new(3, 0)),
+            Agent::new("b", Cell::new(3, 0), Cell::new(0, 0)),
+        ];
+        let instance = Instance::new(grid, agents).unwrap();
+        let options = Options::default();
+        let mut cbs = Cbs::new(&instance, &options, vec![0, 1], vec![Vec::new(); 2]);
+        let x = Constraint::Vertex {
+            cell: CellId(1),
+            t: 1,
+        };
+        let y = Constraint::FinishAfter { t: 4 };
+        let both = cbs.set_id(0, &[x, y]);
+        assert_eq!(cbs.set_id(0, &[y, x]), both);
+        assert_ne!(cbs.set_id(0, &[x]), both);
+        assert_ne!(cbs.set_id(1, &[x, y]), both, "another agent, another set");
+        assert_eq!(cbs.set_id(0, &[]), UNCONSTRAINED);
+        assert_eq!(cbs.sets.len(), 3);
+    }
 }
