@@ -127,15 +127,45 @@ pub fn run(cli: Cli) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(failure) => {
-            eprintln!("error: {:#}", failure.error);
+            eprintln!("error: {}", render(&failure.error));
             ExitCode::from(failure.code)
         }
     }
 }
 
+/// The error and the causes its message does not already give: the library's errors name their
+/// cause in the message (`cannot read F: No such file…`) and also return it as their source, which
+/// anyhow's `{:#}` would print a second time.
+fn render(error: &anyhow::Error) -> String {
+    let mut message = error.to_string();
+    for cause in error.chain().skip(1) {
+        let cause = cause.to_string();
+        if !message.contains(&cause) {
+            message.push_str(": ");
+            message.push_str(&cause);
+        }
+    }
+    message
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_error_names_each_cause_once() {
+        let missing = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let error = anyhow::Error::new(crate::plan::PlanError::Io {
+            path: "a.map".into(),
+            source: missing,
+        });
+        assert_eq!(render(&error), "cannot read a.map: no such file");
+        let wrapped = error.context("loading the benchmark");
+        assert_eq!(
+            render(&wrapped),
+            "loading the benchmark: cannot read a.map: no such file"
+        );
+    }
     use clap::CommandFactory;
 
     #[test]
