@@ -19,21 +19,14 @@ fn bench_dir() -> Option<PathBuf> {
     None
 }
 
-/// The instances with up to 20 agents (24 of the 39) finish in seconds in the dev profile.
+/// All 39, in about 90 s in the dev profile (70 s in release); most of it goes to
+/// room-64-64-8 random-1 K=50 and random-32-32-20 random-1 K=50.
 #[test]
-fn optimal_mode_matches_the_known_optimal_soc_up_to_20_agents() {
-    check(20);
-}
-
-/// All 39. room-64-64-8 random-1 with 50 agents does not finish in minutes yet (the other 38
-/// take about a minute together in release), so this one runs with `--ignored` until it does.
-#[test]
-#[ignore = "room-64-64-8 random-1 K=50 does not finish in minutes yet"]
 fn optimal_mode_matches_every_known_optimal_soc() {
-    check(usize::MAX);
+    check();
 }
 
-fn check(max_agents: usize) {
+fn check() {
     let Some(dir) = bench_dir() else { return };
     let table = std::fs::read_to_string(dir.join("optimal_soc.tsv")).unwrap();
     let filter = std::env::var("MAPF_FILTER").unwrap_or_default();
@@ -47,9 +40,6 @@ fn check(max_agents: usize) {
             continue;
         }
         let (k, expected): (usize, u64) = (k.parse().unwrap(), soc.parse().unwrap());
-        if k > max_agents {
-            continue;
-        }
         let instance = movingai::read_instance(
             &dir.join(format!("{map}.map")),
             &dir.join(format!("{map}-{scen}.scen")),

@@ -97,9 +97,9 @@ struct State {
     paths: Vec<Rc<Path>>,
     lbs: Vec<u64>,
     constraints: Vec<Vec<Constraint>>,
-    /// Per agent, the id of its constraint set: what the MDD, dependency and pair-weight caches
-    /// are keyed by.
-    sets: Vec<SetId>,
+    /// Per agent, the id of its constraint set, what the MDD, dependency and pair-weight caches
+    /// are keyed by; found when first asked for ([`Cbs::set_of`]), as plain CBS never asks.
+    sets: Vec<std::cell::Cell<Option<SetId>>>,
 }
 
 /// Where the search gets its incumbents: each call returns a complete conflict-free plan (one
@@ -444,7 +444,7 @@ impl<'a> Cbs<'a> {
         }
     }
 
-    fn state(&mut self, id: NodeId) -> State {
+    fn state(&self, id: NodeId) -> State {
         let n = self.agents.len();
         let mut paths: Vec<Option<Rc<Path>>> = vec![None; n];
         let mut lbs = vec![0; n];
@@ -463,9 +463,6 @@ impl<'a> Cbs<'a> {
             }
             at = node.parent;
         }
-        let sets = (0..n)
-            .map(|agent| self.set_id(agent, &constraints[agent][self.base[agent].len()..]))
-            .collect();
         State {
             // The root plans every agent, so each has a path on the way up.
             paths: paths
@@ -481,8 +478,19 @@ impl<'a> Cbs<'a> {
                 .collect(),
             lbs,
             constraints,
-            sets,
+            sets: vec![std::cell::Cell::new(None); n],
         }
+    }
+
+    /// The id of `local`'s constraint set in `state`.
+    fn set_of(&mut self, local: usize, state: &State) -> SetId {
+        if let Some(id) = state.sets[local].get() {
+            return id;
+        }
+        let added = &state.constraints[local][self.base[local].len()..];
+        let id = self.set_id(local, added);
+        state.sets[local].set(Some(id));
+        id
     }
 
     /// The id of `local`'s set of `added` constraints (in any order), new if the set is.
@@ -597,7 +605,7 @@ impl<'a> Cbs<'a> {
     }
 
     fn mdd(&mut self, local: usize, state: &State) -> Rc<Mdd> {
-        let key = (local, state.sets[local]);
+        let key = (local, self.set_of(local, state));
         if let Some(mdd) = self.mdds.get(&key) {
             return Rc::clone(mdd);
         }
@@ -766,7 +774,7 @@ impl<'a> Cbs<'a> {
     /// pays nothing extra, `None` that the joint search gave up.
     fn dependent(&mut self, a: usize, b: usize, state: &State) -> Option<bool> {
         let (a, b) = (a.min(b), a.max(b));
-        let key = (a, state.sets[a], b, state.sets[b]);
+        let key = (a, self.set_of(a, state), b, self.set_of(b, state));
         if let Some(&d) = self.dependencies.get(&key) {
             return d;
         }
@@ -790,7 +798,7 @@ impl<'a> Cbs<'a> {
 
     /// The extra cost agents `a` and `b` must pay to avoid each other, by a 2-agent CBS.
     fn pair_weight(&mut self, a: usize, b: usize, state: &State) -> Option<u64> {
-        let key = (a, state.sets[a], b, state.sets[b]);
+        let key = (a, self.set_of(a, state), b, self.set_of(b, state));
         if let Some(&w) = self.pair_weights.get(&key) {
             return w;
         }
