@@ -63,7 +63,15 @@ struct Node {
     h: u64,
     h_done: bool,
     conflicts: Vec<Conflict>,
+    /// What [`Cbs::classify`] found for each conflict, where known (empty: nothing). A child
+    /// inherits the entries of the conflicts whose two agents it leaves alone (same paths, same
+    /// constraints, so the same answer); the first classification fills in the rest, which the
+    /// node's second pop (after its lazy heuristic) reuses.
+    known: Vec<Option<Known>>,
 }
+
+/// One conflict's classification: its cardinality and the symmetric split to use instead.
+type Known = (Class, Option<Split>);
 
 impl Node {
     fn f(&self) -> u64 {
@@ -85,11 +93,25 @@ impl Node {
                 })
                 .sum::<usize>()
             + conflict_bytes(&self.conflicts)
+            + known_bytes(&self.known)
     }
 }
 
 fn conflict_bytes(conflicts: &Vec<Conflict>) -> usize {
     conflicts.capacity() * size_of::<Conflict>()
+}
+
+fn known_bytes(known: &Vec<Option<Known>>) -> usize {
+    known.capacity() * size_of::<Option<Known>>()
+        + known
+            .iter()
+            .flatten()
+            .filter_map(|(_, split)| split.as_ref())
+            .map(|split| {
+                split.children.iter().map(Vec::capacity).sum::<usize>()
+                    * size_of::<(usize, Constraint)>()
+            })
+            .sum::<usize>()
 }
 
 /// A node's full state, rebuilt from the arena.
@@ -601,6 +623,7 @@ impl<'a> Cbs<'a> {
             h: 0,
             h_done: false,
             conflicts,
+            known: Vec::new(),
         })
     }
 
@@ -641,54 +664,66 @@ impl<'a> Cbs<'a> {
             };
         }
         let started = Instant::now();
-        let mut classes = Vec::with_capacity(n);
-        let mut splits = Vec::with_capacity(n);
-        for i in 0..n {
-            let c = self.nodes[id as usize].conflicts[i];
-            let (mdd_a, mdd_b) = (self.mdd(c.a, state), self.mdd(c.b, state));
-            let class = c.classify(&mdd_a, &mdd_b, self.goal(c.a));
-            let symmetric = if !self.symmetry_on() {
-                None
-            } else {
-                self.symmetric_split(&c, state, Some([&*mdd_a, &*mdd_b]))
-                    .and_then(|split| {
-                        let grid = self.instance.grid();
-                        let raises = |i: usize| {
-                            let (agent, states) = split.forbidden(i);
-                            let mdd = if agent == c.a { &mdd_a } else { &mdd_b };
-                            !mdd.avoids(grid, &states)
-                        };
-                        let sym_class = match (raises(0), raises(1)) {
-                            (true, true) => Class::Cardinal,
-                            (false, false) => Class::Non,
-                            _ => Class::Semi,
-                        };
-                        (sym_class <= class).then_some((sym_class, split))
-                    })
-            };
-            let (class, split) = match symmetric {
-                Some((sym_class, split)) => (sym_class, Some(split)),
-                None => (class, None),
-            };
-            let dependent = class != Class::Cardinal
-                && self.dependency_splits_on()
-                && self.dependent(c.a, c.b, state) == Some(true);
-            if dependent {
-                classes.push(Class::Cardinal);
-                splits.push(Some(Split::dependency(
-                    [c.a, c.b],
-                    [state.paths[c.a].arrival(), state.paths[c.b].arrival()],
-                )));
-            } else {
-                classes.push(class);
-                splits.push(split);
+        let mut known = std::mem::take(&mut self.nodes[id as usize].known);
+        known.resize(n, None);
+        for (i, slot) in known.iter_mut().enumerate() {
+            if slot.is_none() {
+                let c = self.nodes[id as usize].conflicts[i];
+                *slot = Some(self.classify_one(c, state));
             }
         }
+        let (classes, splits) = known.iter().flatten().cloned().unzip();
+        let node = &mut self.nodes[id as usize];
+        let before = node.bytes();
+        node.known = known;
+        self.memory = (self.memory + node.bytes()).saturating_sub(before);
         self.stats.classify_s += started.elapsed().as_secs_f64();
         Classified {
             classes,
             splits,
             done: true,
+        }
+    }
+
+    /// The cardinality of conflict `c` under the node's `state`, and the symmetric split to use
+    /// instead of its own.
+    fn classify_one(&mut self, c: Conflict, state: &State) -> Known {
+        let (mdd_a, mdd_b) = (self.mdd(c.a, state), self.mdd(c.b, state));
+        let class = c.classify(&mdd_a, &mdd_b, self.goal(c.a));
+        let symmetric = if !self.symmetry_on() {
+            None
+        } else {
+            self.symmetric_split(&c, state, Some([&*mdd_a, &*mdd_b]))
+                .and_then(|split| {
+                    let grid = self.instance.grid();
+                    let raises = |i: usize| {
+                        let (agent, states) = split.forbidden(i);
+                        let mdd = if agent == c.a { &mdd_a } else { &mdd_b };
+                        !mdd.avoids(grid, &states)
+                    };
+                    let sym_class = match (raises(0), raises(1)) {
+                        (true, true) => Class::Cardinal,
+                        (false, false) => Class::Non,
+                        _ => Class::Semi,
+                    };
+                    (sym_class <= class).then_some((sym_class, split))
+                })
+        };
+        let (class, split) = match symmetric {
+            Some((sym_class, split)) => (sym_class, Some(split)),
+            None => (class, None),
+        };
+        let dependent = class != Class::Cardinal
+            && self.dependency_splits_on()
+            && self.dependent(c.a, c.b, state) == Some(true);
+        if dependent {
+            let arrivals = [state.paths[c.a].arrival(), state.paths[c.b].arrival()];
+            (
+                Class::Cardinal,
+                Some(Split::dependency([c.a, c.b], arrivals)),
+            )
+        } else {
+            (class, split)
         }
     }
 
@@ -922,6 +957,7 @@ impl<'a> Cbs<'a> {
                 node.cost = node.cost - old.cost + path.cost;
                 node.paths.push((agent, path, state.lbs[agent]));
                 node.conflicts = child.conflicts;
+                node.known = child.known;
                 self.memory = (self.memory + node.bytes()).saturating_sub(before);
                 self.stats.bypasses += 1;
                 self.push(id);
@@ -939,8 +975,10 @@ impl<'a> Cbs<'a> {
             self.push(child_id);
         }
         // The node's conflicts are copied into its children; keep the memory small.
-        let freed = std::mem::take(&mut self.nodes[id as usize].conflicts);
-        self.memory = self.memory.saturating_sub(conflict_bytes(&freed));
+        let node = &mut self.nodes[id as usize];
+        let freed = conflict_bytes(&node.conflicts) + known_bytes(&node.known);
+        (node.conflicts, node.known) = (Vec::new(), Vec::new());
+        self.memory = self.memory.saturating_sub(freed);
     }
 
     /// The child of `id` that adds `added`; `None` when a replanned agent has no path.
@@ -972,12 +1010,17 @@ impl<'a> Cbs<'a> {
         let parent = &self.nodes[id as usize];
         let mut cost = parent.cost;
         let mut lb = parent.lb;
-        let mut conflicts: Vec<Conflict> = parent
-            .conflicts
-            .iter()
-            .filter(|c| replanned.iter().all(|(a, _, _)| !c.involves(*a)))
-            .copied()
-            .collect();
+        let mut conflicts = Vec::new();
+        let mut known = Vec::new();
+        for (i, c) in parent.conflicts.iter().enumerate() {
+            if replanned.iter().any(|(a, _, _)| c.involves(*a)) {
+                continue;
+            }
+            conflicts.push(*c);
+            // A `FinishBy` changes its agent's constraints without replanning it.
+            let untouched = added.iter().all(|(a, _)| !c.involves(*a));
+            known.push(parent.known.get(i).cloned().flatten().filter(|_| untouched));
+        }
         for (agent, path, agent_lb) in &replanned {
             cost = cost - state.paths[*agent].cost + path.cost;
             lb = lb - state.lbs[*agent] + agent_lb;
@@ -1009,6 +1052,7 @@ impl<'a> Cbs<'a> {
             h: 0,
             h_done: false,
             conflicts,
+            known,
         })
     }
 }
