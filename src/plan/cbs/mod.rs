@@ -70,8 +70,9 @@ struct Node {
     known: Vec<Option<Known>>,
 }
 
-/// One conflict's classification: its cardinality and the symmetric split to use instead.
-type Known = (Class, Option<Split>);
+/// One conflict's classification: its cardinality and the symmetric split to use instead
+/// (shared by the nodes that inherit it).
+type Known = (Class, Option<Rc<Split>>);
 
 impl Node {
     fn f(&self) -> u64 {
@@ -101,17 +102,15 @@ fn conflict_bytes(conflicts: &Vec<Conflict>) -> usize {
     conflicts.capacity() * size_of::<Conflict>()
 }
 
+/// The entries only: a split is counted once, when classification makes it ([`Cbs::forget`]).
 fn known_bytes(known: &Vec<Option<Known>>) -> usize {
     known.capacity() * size_of::<Option<Known>>()
-        + known
-            .iter()
-            .flatten()
-            .filter_map(|(_, split)| split.as_ref())
-            .map(|split| {
-                split.children.iter().map(Vec::capacity).sum::<usize>()
-                    * size_of::<(usize, Constraint)>()
-            })
-            .sum::<usize>()
+}
+
+fn split_bytes(split: &Split) -> usize {
+    size_of::<Split>()
+        + split.children.iter().map(Vec::capacity).sum::<usize>()
+            * size_of::<(usize, Constraint)>()
 }
 
 /// A node's full state, rebuilt from the arena.
@@ -178,7 +177,7 @@ pub(crate) struct Cbs<'a> {
 /// at least as cardinal, the symmetric split to use instead of the conflict's own.
 struct Classified {
     classes: Vec<Class>,
-    splits: Vec<Option<Split>>,
+    splits: Vec<Option<Rc<Split>>>,
     /// False when nothing was classified (no MDDs were wanted): symmetric splits not looked for.
     done: bool,
 }
@@ -669,7 +668,9 @@ impl<'a> Cbs<'a> {
         for (i, slot) in known.iter_mut().enumerate() {
             if slot.is_none() {
                 let c = self.nodes[id as usize].conflicts[i];
-                *slot = Some(self.classify_one(c, state));
+                let (class, split) = self.classify_one(c, state);
+                self.memory += split.as_ref().map_or(0, split_bytes);
+                *slot = Some((class, split.map(Rc::new)));
             }
         }
         let (classes, splits) = known.iter().flatten().cloned().unzip();
@@ -687,7 +688,7 @@ impl<'a> Cbs<'a> {
 
     /// The cardinality of conflict `c` under the node's `state`, and the symmetric split to use
     /// instead of its own.
-    fn classify_one(&mut self, c: Conflict, state: &State) -> Known {
+    fn classify_one(&mut self, c: Conflict, state: &State) -> (Class, Option<Split>) {
         let (mdd_a, mdd_b) = (self.mdd(c.a, state), self.mdd(c.b, state));
         let class = c.classify(&mdd_a, &mdd_b, self.goal(c.a));
         let symmetric = if !self.symmetry_on() {
@@ -897,10 +898,12 @@ impl<'a> Cbs<'a> {
     fn expand(&mut self, id: NodeId, state: &mut State, classified: Classified) {
         self.stats.nodes_expanded += 1;
         let (best, chosen, class) = self.choose(id, &classified.classes);
-        let mut splits = classified.splits;
-        // Unclassified (no MDDs): a symmetric split is still sound, so use one when it exists.
-        let split = match splits.get_mut(best).and_then(Option::take) {
+        // The chosen conflict's split, owned; the other entries stay with the node alone, so
+        // that `forget` sees which splits no node shares.
+        let known = classified.splits.into_iter().nth(best).flatten();
+        let split = match known.map(Rc::unwrap_or_clone) {
             Some(split) => Some(split),
+            // Unclassified (no MDDs): a symmetric split is still sound, so use one when it exists.
             None if !classified.done => self.symmetric_split(&chosen, state, None),
             None => None,
         };
@@ -957,8 +960,9 @@ impl<'a> Cbs<'a> {
                 node.cost = node.cost - old.cost + path.cost;
                 node.paths.push((agent, path, state.lbs[agent]));
                 node.conflicts = child.conflicts;
-                node.known = child.known;
+                let old = std::mem::replace(&mut node.known, child.known);
                 self.memory = (self.memory + node.bytes()).saturating_sub(before);
+                self.forget(old);
                 self.stats.bypasses += 1;
                 self.push(id);
                 return;
@@ -977,7 +981,22 @@ impl<'a> Cbs<'a> {
         // The node's conflicts are copied into its children; keep the memory small.
         let node = &mut self.nodes[id as usize];
         let freed = conflict_bytes(&node.conflicts) + known_bytes(&node.known);
-        (node.conflicts, node.known) = (Vec::new(), Vec::new());
+        let known = std::mem::take(&mut node.known);
+        node.conflicts = Vec::new();
+        self.memory = self.memory.saturating_sub(freed);
+        self.forget(known);
+    }
+
+    /// Drops a node's classification entries, taking from the memory estimate the splits no
+    /// other node shares.
+    fn forget(&mut self, known: Vec<Option<Known>>) {
+        let freed: usize = known
+            .iter()
+            .flatten()
+            .filter_map(|(_, split)| split.as_ref())
+            .filter(|split| Rc::strong_count(split) == 1)
+            .map(|split| split_bytes(split))
+            .sum();
         self.memory = self.memory.saturating_sub(freed);
     }
 
