@@ -664,6 +664,8 @@ impl<'a> Cbs<'a> {
         }
         let started = Instant::now();
         let mut known = std::mem::take(&mut self.nodes[id as usize].known);
+        // The entries the node held are already in the estimate: only the growth is new.
+        let held = known_bytes(&known);
         known.resize(n, None);
         for (i, slot) in known.iter_mut().enumerate() {
             if slot.is_none() {
@@ -674,10 +676,8 @@ impl<'a> Cbs<'a> {
             }
         }
         let (classes, splits) = known.iter().flatten().cloned().unzip();
-        let node = &mut self.nodes[id as usize];
-        let before = node.bytes();
-        node.known = known;
-        self.memory = (self.memory + node.bytes()).saturating_sub(before);
+        self.memory = (self.memory + known_bytes(&known)).saturating_sub(held);
+        self.nodes[id as usize].known = known;
         self.stats.classify_s += started.elapsed().as_secs_f64();
         Classified {
             classes,
