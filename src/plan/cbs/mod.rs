@@ -109,8 +109,7 @@ fn known_bytes(known: &Vec<Option<Known>>) -> usize {
 
 fn split_bytes(split: &Split) -> usize {
     size_of::<Split>()
-        + split.children.iter().map(Vec::capacity).sum::<usize>()
-            * size_of::<(usize, Constraint)>()
+        + split.children.iter().map(Vec::capacity).sum::<usize>() * size_of::<(usize, Constraint)>()
 }
 
 /// A node's full state, rebuilt from the arena.
