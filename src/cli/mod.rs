@@ -151,6 +151,7 @@ fn render(error: &anyhow::Error) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use clap::CommandFactory;
 
     #[test]
     fn an_error_names_each_cause_once() {
@@ -166,7 +167,6 @@ mod tests {
             "loading the benchmark: cannot read a.map: no such file"
         );
     }
-    use clap::CommandFactory;
 
     #[test]
     fn clap_definitions_are_consistent() {

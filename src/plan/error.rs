@@ -104,8 +104,9 @@ pub enum PlanError {
         upper_bound: Option<u64>,
         /// Seconds spent.
         runtime_s: f64,
-        /// What the CBS search did before it halted, when one ran (what `mapf --json` and the
-        /// benchmark's `-v` report, and what the real-time strategies rank machines by).
+        /// What the CBS search did before it halted, when one ran: what `mapf --json` prints,
+        /// what `bench mapf` shows in its row, and what the real-time strategies rank machines
+        /// by.
         stats: Option<Box<Stats>>,
     },
     /// A file that cannot be read.
