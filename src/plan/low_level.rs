@@ -294,8 +294,10 @@ trait Closed {
     fn insert(&mut self, key: (CellId, u32), node: u32);
 }
 
-/// Slots a dense closed map may use (8 bytes each, kept per thread).
-const DENSE_SLOTS: usize = 1 << 20;
+/// Slots a dense closed map may use (8 bytes each, kept per thread: at most 128 MiB, grown only
+/// as far as a search needs). Enough for den520d (256 × 257 cells) with constraints up to t = 253,
+/// where the hash map took 1.5× as long per expanded state.
+const DENSE_SLOTS: usize = 1 << 24;
 
 /// A closed map for small state spaces: one slot per `(cell, t ≤ latest + 1)`, valid only when it
 /// bears the current search's stamp, so nothing needs clearing between searches.

@@ -85,9 +85,9 @@ pub struct Stats {
     pub nodes_generated: u64,
     /// CT nodes expanded.
     pub nodes_expanded: u64,
-    /// Low-level searches run.
+    /// Low-level searches run, the WDG pair sub-searches' included.
     pub low_level_calls: u64,
-    /// States expanded by the low level.
+    /// States expanded by the low level, the WDG pair sub-searches' included.
     pub low_level_expansions: u64,
     /// Conflicts among the initial (root) paths.
     pub initial_conflicts: ConflictTally,
@@ -111,11 +111,12 @@ pub struct Stats {
     pub dependency_splits: u64,
     /// Seconds planning the root's paths.
     pub root_s: f64,
-    /// Seconds in the low level after the root.
+    /// Seconds in the low level after the root. The phases' times do not overlap: the low level
+    /// of the WDG pair sub-searches counts in `heuristic_s`.
     pub low_level_s: f64,
     /// Seconds classifying conflicts (MDDs).
     pub classify_s: f64,
-    /// Seconds computing the high-level heuristic.
+    /// Seconds computing the high-level heuristic, WDG's pair sub-searches included.
     pub heuristic_s: f64,
     /// The sum of costs of the last incumbent CBS was given (see
     /// [`crate::plan::Options::incumbent_after`]).
