@@ -360,12 +360,13 @@ impl Scratch {
     }
 
     /// One search with open-list entries `K`, on the dense closed map when the state space
-    /// (`n_cells` × the time steps told apart) fits it.
+    /// (`n_cells` × the time steps told apart) fits its `dense_slots`.
     fn search<K: OpenKey>(
         &mut self,
         query: &Query<'_>,
         open: &mut BinaryHeap<K>,
         expansions: &mut u64,
+        dense_slots: usize,
     ) -> Option<Option<Path>> {
         // Normally left empty by the last call's reset; not after a panic in it, nor on the
         // second attempt.
@@ -380,7 +381,7 @@ impl Scratch {
             .grid()
             .n_cells()
             .checked_mul(width)
-            .filter(|&n| n <= DENSE_SLOTS);
+            .filter(|&n| n <= dense_slots);
         let Some(slots) = slots else {
             let closed = &mut Sparse(&mut self.best);
             return search(
@@ -424,16 +425,21 @@ thread_local! {
 /// The cost-optimal path under `query`'s constraints with the fewest CAT conflicts among them;
 /// `None` when the constraints cannot be met. `expansions` counts expanded states.
 pub(crate) fn find_path(query: &Query<'_>, expansions: &mut u64) -> Option<Path> {
+    find_path_within(query, expansions, DENSE_SLOTS)
+}
+
+/// [`find_path`] with a dense closed map of at most `dense_slots` slots.
+fn find_path_within(query: &Query<'_>, expansions: &mut u64, dense_slots: usize) -> Option<Path> {
     SCRATCH.with_borrow_mut(|scratch| {
         let mut expanded = 0;
         let mut open = std::mem::take(&mut scratch.packed);
-        let found = scratch.search(query, &mut open, &mut expanded);
+        let found = scratch.search(query, &mut open, &mut expanded, dense_slots);
         scratch.packed = open;
         let found = found.unwrap_or_else(|| {
             // A cost beyond 32 bits: search again with the wide entries (same order).
             expanded = 0;
             let mut open = std::mem::take(&mut scratch.wide);
-            let found = scratch.search(query, &mut open, &mut expanded);
+            let found = scratch.search(query, &mut open, &mut expanded, dense_slots);
             scratch.wide = open;
             found.flatten()
         });
@@ -576,4 +582,72 @@ pub(crate) fn find_path_focal(
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::constraints::Constraint;
+    use crate::plan::{Agent, Cell, Grid};
+
+    /// Large maps and late constraints use the hash map, which the small instances of the
+    /// other tests never reach: both closed maps must give the same search.
+    #[test]
+    fn the_hash_map_and_the_dense_map_search_alike() {
+        let grid = Grid::from_ascii("......\n.##.#.\n......\n.#.##.\n......").unwrap();
+        let agents = vec![
+            Agent::new("a", Cell::new(0, 0), Cell::new(5, 4)),
+            Agent::new("b", Cell::new(5, 0), Cell::new(0, 4)),
+        ];
+        let instance = Instance::new(grid.clone(), agents).unwrap();
+        let id = |x, y| grid.id(Cell::new(x, y)).unwrap();
+        let others = [Path {
+            cells: vec![id(5, 0), id(4, 0), id(3, 0), id(3, 1), id(3, 2), id(2, 2)],
+            cost: 5,
+        }];
+        let cat = Cat::new(grid.n_cells(), &others);
+        let cases = [
+            vec![],
+            vec![Constraint::Vertex {
+                cell: id(1, 0),
+                t: 1,
+            }],
+            vec![
+                Constraint::Vertex {
+                    cell: id(2, 2),
+                    t: 4,
+                },
+                Constraint::Edge {
+                    from: id(0, 0),
+                    to: id(0, 1),
+                    t: 1,
+                },
+            ],
+            vec![Constraint::FinishAfter { t: 14 }],
+            vec![
+                Constraint::FinishAfter { t: 9 },
+                Constraint::Vertex {
+                    cell: id(5, 3),
+                    t: 7,
+                },
+            ],
+        ];
+        for constraints in cases {
+            let table = ConstraintTable::new(instance.goal(0), constraints.iter().copied());
+            let query = Query {
+                instance: &instance,
+                agent: 0,
+                table: &table,
+                cat: &cat,
+                cat_agent: 1,
+                own: None,
+            };
+            let (mut dense, mut hashed) = (0, 0);
+            let with_dense = find_path_within(&query, &mut dense, DENSE_SLOTS);
+            let with_hash = find_path_within(&query, &mut hashed, 0);
+            assert!(with_dense.is_some(), "{constraints:?}");
+            assert_eq!(with_dense, with_hash, "{constraints:?}");
+            assert_eq!(dense, hashed, "{constraints:?}");
+        }
+    }
 }
