@@ -713,7 +713,10 @@ impl<'a> Cbs<'a> {
             Some((sym_class, split)) => (sym_class, Some(split)),
             None => (class, None),
         };
-        let dependent = class != Class::Cardinal
+        // Non-cardinal only: a semi-cardinal split already raises one child, and forbids the
+        // conflict's own cell, where "arrive later" leaves the two free to meet there again
+        // (room-64-64-8 random-1 K=50: 35 k CT nodes against 93 k).
+        let dependent = class == Class::Non
             && self.dependency_splits_on()
             && self.dependent(c.a, c.b, state) == Some(true);
         if dependent {
