@@ -567,7 +567,7 @@ fn run_cbs(
             Ok(Some(Err((lower_bound, pairs, *stats))))
         }
         // A halted CBS search always hands back its statistics; only errors of the instance
-        // itself (an unreachable goal) come here.
+        // itself (such as an unreachable goal) come here.
         Err(e) => Err(e),
     }
 }
