@@ -76,7 +76,10 @@ fn a_halted_mapf_run_reports_its_bound_and_what_the_search_did() {
     assert_eq!(halted.status.code(), Some(1));
     let json: serde_json::Value = serde_json::from_slice(&halted.stdout).unwrap();
     assert_eq!(json["solved"], false);
+    assert_eq!(json["halted_by"], "deadline", "{json}");
     assert!(json["lower_bound"].as_u64().unwrap() > 0);
+    let stderr = String::from_utf8_lossy(&halted.stderr);
+    assert!(stderr.contains("within 1 s"), "{stderr}");
     let stats = &json["stats"];
     assert!(stats["nodes_generated"].as_u64().unwrap() >= 1, "{json}");
     assert!(stats["low_level_calls"].as_u64().unwrap() >= 200, "{json}");

@@ -10,7 +10,8 @@ use std::collections::{BinaryHeap, HashMap};
 
 use proptest::prelude::*;
 use sitefleet::plan::{
-    self, Agent, Cell, Grid, Halt, HighLevelHeuristic, InitialPaths, Instance, Options, PlanError,
+    self, Agent, Cell, Grid, Halt, HaltReason, HighLevelHeuristic, InitialPaths, Instance, Options,
+    PlanError,
 };
 
 type Joint = (Vec<u32>, u32);
@@ -619,7 +620,13 @@ fn rectangles_start_at_the_doors_of_a_room() {
     };
     let result = plan::solve(&instance, &symmetry_options(2).with_halt(halt));
     assert!(
-        matches!(result, Err(PlanError::Halted { .. })),
+        matches!(
+            result,
+            Err(PlanError::Halted {
+                reason: HaltReason::Expansions,
+                ..
+            })
+        ),
         "{result:?}"
     );
 }

@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use sitefleet::plan::{
-    self, Agent, Cell, Grid, HighLevelHeuristic, InitialPaths, Instance, Options, PlanError,
-    movingai,
+    self, Agent, Cell, Grid, HaltReason, HighLevelHeuristic, InitialPaths, Instance, Options,
+    PlanError, movingai,
 };
 
 fn c(x: u32, y: u32) -> Cell {
@@ -241,7 +241,18 @@ fn a_search_past_its_memory_limit_halts_cleanly() {
         ..Options::plain()
     };
     match plan::solve(&instance, &tight) {
-        Err(PlanError::Halted { lower_bound, .. }) => assert!(lower_bound <= 8),
+        Err(
+            error @ PlanError::Halted {
+                reason,
+                lower_bound,
+                ..
+            },
+        ) => {
+            assert!(lower_bound <= 8);
+            // The user is told it was memory, not time.
+            assert_eq!(reason, HaltReason::Memory);
+            assert!(error.to_string().contains("memory limit"), "{error}");
+        }
         other => panic!("expected a halt, got {other:?}"),
     }
     let roomy = Options {

@@ -7,7 +7,7 @@ use anyhow::Context;
 
 use super::Failure;
 use crate::plan::realtime::{self, RealtimeOptions};
-use crate::plan::{self, Halt, Options, PlanError, movingai};
+use crate::plan::{self, Halt, HaltReason, Options, PlanError, movingai};
 
 /// A MovingAI instance on the command line: `--map M.map --scen S.scen --agents K`.
 #[derive(Debug, clap::Args)]
@@ -113,6 +113,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             Ok(())
         }
         Err(PlanError::Halted {
+            reason,
             lower_bound,
             upper_bound,
             runtime_s,
@@ -121,6 +122,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             if args.json {
                 let report = serde_json::json!({
                     "solved": false,
+                    "halted_by": reason,
                     "soc": null,
                     "lower_bound": lower_bound,
                     "upper_bound": upper_bound,
@@ -130,17 +132,18 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 });
                 println!("{report}");
             }
+            // The time limit is the usual reason; say so in its own terms, and name any other.
+            let stopped = match reason {
+                HaltReason::Deadline => format!("within {} s", args.time_limit),
+                other => format!("after {runtime_s:.1} s ({other})"),
+            };
             Err(Failure {
                 code: 1,
                 error: match upper_bound {
-                    None => anyhow::anyhow!(
-                        "no plan within {} s (lower bound {lower_bound})",
-                        args.time_limit
-                    ),
+                    None => anyhow::anyhow!("no plan {stopped} (lower bound {lower_bound})"),
                     Some(soc) => anyhow::anyhow!(
-                        "no plan proven within {} s: the best found costs {soc}, the lower \
-                         bound is {lower_bound}",
-                        args.time_limit
+                        "no plan proven {stopped}; the best found costs {soc}, the lower bound \
+                         is {lower_bound}"
                     ),
                 },
             })

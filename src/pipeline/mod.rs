@@ -40,7 +40,7 @@ pub use files::{
 use crate::advise::{self, Advice, AdviseError};
 use crate::ifc::Model;
 use crate::plan::realtime::{self, RealtimeOptions};
-use crate::plan::{self, Halt, Instance, Options, PlanError};
+use crate::plan::{self, Halt, HaltReason, Instance, Options, PlanError};
 use crate::site::{Fleet, ImportOptions, Rules, SiteGrid, Trip};
 
 /// The sample `sitefleet run` uses when no model is given.
@@ -142,6 +142,7 @@ pub fn plan(instance: &Instance, settings: &PlanSettings) -> Result<Planned, Pla
     )?;
     if !answer.complete {
         return Err(PlanError::Halted {
+            reason: HaltReason::Deadline,
             lower_bound: answer.plan.lower_bound,
             upper_bound: None,
             runtime_s: answer.runtime_s,

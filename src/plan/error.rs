@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::{Cell, Stats};
+use super::{Cell, HaltReason, Stats};
 
 /// An error of the planning layer: bad grids, bad agents, bad MovingAI files, a halted search.
 #[derive(Debug, thiserror::Error)]
@@ -93,10 +93,13 @@ pub enum PlanError {
     Infeasible,
     /// The search was halted before it found a plan.
     #[error(
-        "planning halted after {runtime_s:.3} s with lower bound {lower_bound} before a plan was found{}",
+        "planning halted after {runtime_s:.3} s, as {reason}, with lower bound {lower_bound} \
+         before a plan was found{}",
         unproven(.upper_bound)
     )]
     Halted {
+        /// What stopped it.
+        reason: HaltReason,
         /// The best proven lower bound on the sum of costs.
         lower_bound: u64,
         /// The sum of costs of the best complete plan found that the bound did not prove good

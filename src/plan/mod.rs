@@ -56,7 +56,9 @@ pub use constraints::Constraint;
 pub use error::PlanError;
 pub use grid::{Cell, CellId, Grid};
 pub use instance::{Agent, Instance};
-pub use options::{DEFAULT_MEMORY_LIMIT, Halt, HighLevelHeuristic, InitialPaths, Options};
+pub use options::{
+    DEFAULT_MEMORY_LIMIT, Halt, HaltReason, HighLevelHeuristic, InitialPaths, Options,
+};
 pub use site::site_instance;
 pub use solution::{CellConflicts, ConflictTally, Plan, Stats};
 pub use validate::{Cost, ValidationError, validate};
@@ -120,10 +122,12 @@ pub(crate) fn solve_constrained(
     }
     let outcome = search.run().map_err(|e| match e {
         PlanError::Halted {
+            reason,
             lower_bound,
             upper_bound,
             ..
         } => PlanError::Halted {
+            reason,
             lower_bound,
             upper_bound,
             runtime_s: started.elapsed().as_secs_f64(),

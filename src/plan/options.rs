@@ -48,10 +48,42 @@ impl Halt {
         }
     }
 
-    /// True when the search must stop after `expanded` CT nodes.
-    pub(crate) fn reached(&self, expanded: u64) -> bool {
-        self.max_expansions.is_some_and(|m| expanded >= m)
-            || self.deadline.is_some_and(|d| Instant::now() >= d)
+    /// Why the search must stop after `expanded` CT nodes, if it must.
+    pub(crate) fn reached(&self, expanded: u64) -> Option<HaltReason> {
+        if self.max_expansions.is_some_and(|m| expanded >= m) {
+            Some(HaltReason::Expansions)
+        } else if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            Some(HaltReason::Deadline)
+        } else {
+            None
+        }
+    }
+}
+
+/// Why a search stopped before it had a plan it could return.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum HaltReason {
+    /// The time limit ([`Halt::deadline`]) passed.
+    Deadline,
+    /// The budget of CT nodes ([`Halt::max_expansions`]) was spent.
+    Expansions,
+    /// The constraint tree outgrew [`Options::memory_limit`].
+    Memory,
+    /// A search that cannot prove infeasibility ran out of options (machines held at their
+    /// starts make the real-time planner incomplete).
+    Incomplete,
+}
+
+impl std::fmt::Display for HaltReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            HaltReason::Deadline => "the time limit passed",
+            HaltReason::Expansions => "the budget of CT nodes was spent",
+            HaltReason::Memory => "the constraint tree reached the memory limit",
+            HaltReason::Incomplete => "the incomplete search ran out of options",
+        })
     }
 }
 

@@ -35,7 +35,9 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use super::realtime::{self, RealtimeOptions};
-use super::{Agent, Cell, CellId, Grid, Instance, Plan, PlanError, ValidationError, validate};
+use super::{
+    Agent, Cell, CellId, Grid, HaltReason, Instance, Plan, PlanError, ValidationError, validate,
+};
 
 /// Midway destinations tried, nearest first, before every machine is told to hold and resume.
 const MIDWAY_CANDIDATES: usize = 6;
@@ -241,6 +243,7 @@ fn replan_within(
     // time left must not, so the next fallback (midway, then hold and resume) takes over.
     if budget.is_zero() {
         return Err(PlanError::Halted {
+            reason: HaltReason::Deadline,
             lower_bound: (0..instance.n_agents())
                 .map(|a| instance.single_agent_cost(a))
                 .sum(),
@@ -269,6 +272,7 @@ fn complete(answer: realtime::RealtimePlan) -> Result<Plan, PlanError> {
         Ok(answer.plan)
     } else {
         Err(PlanError::Halted {
+            reason: HaltReason::Deadline,
             lower_bound: answer.plan.lower_bound,
             upper_bound: None,
             runtime_s: answer.runtime_s,

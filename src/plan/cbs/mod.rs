@@ -38,7 +38,10 @@ use super::constraints::{Constraint, ConstraintTable};
 use super::hash::FxMap;
 use super::low_level::{self, Cat, Path, Query};
 use super::solution::ConflictTally;
-use super::{HighLevelHeuristic, InitialPaths, Instance, Options, PlanError, Stats, bidirectional};
+use super::{
+    HaltReason, HighLevelHeuristic, InitialPaths, Instance, Options, PlanError, Stats,
+    bidirectional,
+};
 
 type NodeId = u32;
 const NO_PARENT: NodeId = NodeId::MAX;
@@ -268,10 +271,14 @@ impl<'a> Cbs<'a> {
 
     fn search(&mut self) -> Result<Outcome, PlanError> {
         loop {
-            if self.options.halt.reached(self.stats.nodes_expanded)
-                || self.memory > self.options.memory_limit
-            {
+            let reason = if self.memory > self.options.memory_limit {
+                Some(HaltReason::Memory)
+            } else {
+                self.options.halt.reached(self.stats.nodes_expanded)
+            };
+            if let Some(reason) = reason {
                 return Err(PlanError::Halted {
+                    reason,
                     lower_bound: self.lower_bound(),
                     upper_bound: self.incumbent.as_ref().map(|i| i.soc),
                     runtime_s: 0.0,

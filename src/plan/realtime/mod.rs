@@ -35,7 +35,9 @@ use std::time::{Duration, Instant};
 pub(crate) use incumbent::{Anytime, polish};
 pub use lns::Improvement;
 
-use super::{Cell, CellId, Constraint, Halt, Instance, Options, Plan, PlanError, Stats};
+use super::{
+    Cell, CellId, Constraint, Halt, HaltReason, Instance, Options, Plan, PlanError, Stats,
+};
 use clock::Clock;
 use rng::Rng;
 use space_time::{SpaceTimeAstar, path_cost};
@@ -341,6 +343,7 @@ pub fn solve_released(
             }
             lacam::Outcome::Infeasible => {
                 return Err(PlanError::Halted {
+                    reason: HaltReason::Incomplete,
                     lower_bound,
                     upper_bound: None,
                     runtime_s: clock.elapsed_s(),
