@@ -54,6 +54,7 @@ pub struct Grid {
     neighbours: Vec<CellId>,
     uniform: bool,
     min_cost: u32,
+    max_cost: u32,
 }
 
 impl Grid {
@@ -110,8 +111,10 @@ impl Grid {
         let first = free.next().copied();
         let uniform = free.all(|c| Some(*c) == first);
         let min_cost = costs.iter().flatten().copied().min().unwrap_or(1);
+        let max_cost = costs.iter().flatten().copied().max().unwrap_or(1);
         Ok(Grid {
             min_cost,
+            max_cost,
             width,
             height,
             costs,
@@ -181,6 +184,12 @@ impl Grid {
     /// The cheapest step cost of any free cell: every step costs at least this.
     pub fn min_cost(&self) -> u32 {
         self.min_cost
+    }
+
+    /// The dearest step cost of any free cell: a path costing `c` takes at least
+    /// `c / max_cost` steps.
+    pub fn max_cost(&self) -> u32 {
+        self.max_cost
     }
 
     /// The id of `cell`, or `None` outside the grid.

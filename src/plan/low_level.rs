@@ -179,10 +179,22 @@ impl Query<'_> {
     /// The heuristic at `(cell, t)`: the distance table, raised when the goal is constrained
     /// later than that (each remaining step costs at least `P × min cost`). Consistent, as the
     /// maximum of two consistent heuristics; it spares the search the vast plateau of states
-    /// below a late goal constraint.
+    /// below a late goal constraint. `None` for a dead state: the goal unreachable, or due
+    /// (`FinishBy`) sooner than the agent can be there for good.
     pub(crate) fn h(&self, cell: CellId, t: u32) -> Option<u64> {
         let h = self.instance.h(self.agent, cell)?;
         let earliest = self.table.earliest_finish();
+        if let Some(by) = self.table.finish_by() {
+            // Each step costs at most `P × max cost`, so `h` needs at least this many steps.
+            // Without this check a contradictory pair (finish by 52, after 61: a target split
+            // inside a WDG pair search) explored every state up to t = 52, 72 k on den520d.
+            let step =
+                self.instance.priority(self.agent) * u64::from(self.instance.grid().max_cost());
+            let steps_left = by.checked_sub(t).map(u64::from);
+            if by < earliest || steps_left.is_none_or(|left| left < h.div_ceil(step)) {
+                return None;
+            }
+        }
         if earliest <= t {
             // Nothing to wait for (the common case): the raise below would be 0.
             return Some(h);
@@ -648,6 +660,48 @@ mod tests {
             assert!(with_dense.is_some(), "{constraints:?}");
             assert_eq!(with_dense, with_hash, "{constraints:?}");
             assert_eq!(dense, hashed, "{constraints:?}");
+        }
+    }
+
+    #[test]
+    fn a_goal_due_too_soon_is_dead_before_any_expansion() {
+        // From (0, 0) to (5, 4): 9 steps on the open grid; on the dear one, every path crosses a
+        // column of cost-2 cells: still 9 steps, cost 10.
+        let open = Grid::from_ascii("......\n......\n......\n......\n......").unwrap();
+        let dear = Grid::from_ascii("..2...\n..2...\n..2...\n..2...\n..2...").unwrap();
+        let finish_by = |t| Constraint::FinishBy { t };
+        let cases = [
+            // A target split's "after 12" under an earlier "by 10": contradictory.
+            (
+                &open,
+                vec![Constraint::FinishAfter { t: 12 }, finish_by(10)],
+                None,
+            ),
+            // Due one step before the goal can be reached.
+            (&open, vec![finish_by(8)], None),
+            (&open, vec![finish_by(9)], Some(9)),
+            // Dear cells cost more but take no more steps: "by 9" still leaves the path.
+            (&dear, vec![finish_by(9)], Some(10)),
+        ];
+        for (grid, constraints, cost) in cases {
+            let agents = vec![Agent::new("a", Cell::new(0, 0), Cell::new(5, 4))];
+            let instance = Instance::new(grid.clone(), agents).unwrap();
+            let table = ConstraintTable::new(instance.goal(0), constraints.iter().copied());
+            let cat = Cat::default();
+            let query = Query {
+                instance: &instance,
+                agent: 0,
+                table: &table,
+                cat: &cat,
+                cat_agent: 0,
+                own: None,
+            };
+            let mut expanded = 0;
+            let found = find_path(&query, &mut expanded);
+            assert_eq!(found.as_ref().map(|p| p.cost), cost, "{constraints:?}");
+            if cost.is_none() {
+                assert_eq!(expanded, 0, "{constraints:?}");
+            }
         }
     }
 }
