@@ -199,6 +199,11 @@ impl ConstraintTable {
         self.finish_by
     }
 
+    /// Each barrier: the cell, and the first time the agent may not be there.
+    pub(crate) fn barriers(&self) -> impl Iterator<Item = (CellId, u32)> + '_ {
+        self.barrier.iter().map(|(&cell, &from)| (cell, from))
+    }
+
     /// After this time step nothing depends on time any more.
     pub(crate) fn latest(&self) -> u32 {
         self.latest

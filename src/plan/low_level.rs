@@ -15,10 +15,12 @@
 use std::cell::RefCell;
 use std::cmp::Reverse;
 use std::collections::{BTreeSet, BinaryHeap};
+use std::rc::Rc;
 
 use super::constraints::ConstraintTable;
 use super::hash::FxMap;
-use super::{CellId, Instance};
+use super::instance::{UNREACHABLE, bfs_steps};
+use super::{CellId, Grid, Instance};
 
 /// One agent's path: `cells[t]` for `t = 0 ..= arrival`, and its cost.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -159,6 +161,53 @@ pub(crate) struct Query<'a> {
     /// The agent's index in the CAT and its current path there, discounted from the counts.
     pub(crate) cat_agent: usize,
     pub(crate) own: Option<&'a Path>,
+    /// Barriers the agent's way to its goal must cross (see [`DeadZone`]).
+    pub(crate) dead_zone: Option<&'a DeadZone>,
+}
+
+/// The agent's barriers (target splits' "not in this cell from `from` on": another agent, the
+/// owner, sits there) when they cut it off from its goal: every path from the cells `behind`
+/// them to the goal passes one of the barrier cells. An agent behind them that can reach none
+/// of them before its time can never reach its goal. Without this, in a maze, a search under
+/// such barriers explored every state it could reach before their times (maze-32-32-2 random-2
+/// K=50: 1 661 such searches in 10 s, 98 % of the heavy searches' states).
+pub(crate) struct DeadZone {
+    /// A bit per cell: set when every path from the cell to the goal passes a barrier cell.
+    pub(crate) behind: Rc<Vec<u64>>,
+    /// Each barrier's owner (its distance table gives each cell's cost to the barrier cell) and
+    /// first forbidden time.
+    pub(crate) barriers: Vec<(usize, u32)>,
+}
+
+impl DeadZone {
+    /// The bits of the cells from which every path to `goal` passes one of `cuts` (`cuts`
+    /// included).
+    pub(crate) fn cells_behind(grid: &Grid, goal: CellId, cuts: &[CellId]) -> Vec<u64> {
+        let mut behind = vec![u64::MAX; grid.n_cells().div_ceil(64)];
+        if !cuts.contains(&goal) {
+            let steps = bfs_steps(grid, goal, |c| !cuts.contains(&c));
+            for (i, _) in steps.iter().enumerate().filter(|(_, s)| **s != UNREACHABLE) {
+                behind[i / 64] &= !(1 << (i % 64));
+            }
+        }
+        behind
+    }
+
+    /// True when an agent in `cell` at `t` must pass a barrier cell but can reach none before
+    /// its time: an owner's cost from `cell` to its goal takes at least cost / (P × max cost)
+    /// steps.
+    fn traps(&self, instance: &Instance, cell: CellId, t: u32) -> bool {
+        let i = cell.idx();
+        if self.behind[i / 64] & (1 << (i % 64)) == 0 {
+            return false;
+        }
+        self.barriers.iter().all(|&(owner, from)| {
+            let per_step = instance.priority(owner) * u64::from(instance.grid().max_cost());
+            instance
+                .h(owner, cell)
+                .is_none_or(|cost| u64::from(t) + cost.div_ceil(per_step) >= u64::from(from))
+        })
+    }
 }
 
 struct Node {
@@ -179,10 +228,17 @@ impl Query<'_> {
     /// The heuristic at `(cell, t)`: the distance table, raised when the goal is constrained
     /// later than that (each remaining step costs at least `P × min cost`). Consistent, as the
     /// maximum of two consistent heuristics; it spares the search the vast plateau of states
-    /// below a late goal constraint. `None` for a dead state: the goal unreachable, or due
-    /// (`FinishBy`) sooner than the agent can be there for good.
+    /// below a late goal constraint. `None` for a dead state: the goal unreachable, due
+    /// (`FinishBy`) sooner than the agent can be there for good, or behind a barrier it can no
+    /// longer pass in time (a [`DeadZone`]).
     pub(crate) fn h(&self, cell: CellId, t: u32) -> Option<u64> {
         let h = self.instance.h(self.agent, cell)?;
+        if self
+            .dead_zone
+            .is_some_and(|zone| zone.traps(self.instance, cell, t))
+        {
+            return None;
+        }
         let earliest = self.table.earliest_finish();
         if let Some(by) = self.table.finish_by() {
             // Each step costs at most `P × max cost`, so `h` needs at least this many steps.
@@ -653,6 +709,7 @@ mod tests {
                 cat: &cat,
                 cat_agent: 1,
                 own: None,
+                dead_zone: None,
             };
             let (mut dense, mut hashed) = (0, 0);
             let with_dense = find_path_within(&query, &mut dense, DENSE_SLOTS);
@@ -695,6 +752,60 @@ mod tests {
                 cat: &cat,
                 cat_agent: 0,
                 own: None,
+                dead_zone: None,
+            };
+            let mut expanded = 0;
+            let found = find_path(&query, &mut expanded);
+            assert_eq!(found.as_ref().map(|p| p.cost), cost, "{constraints:?}");
+            if cost.is_none() {
+                assert_eq!(expanded, 0, "{constraints:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn barriers_that_cut_the_goal_off_too_soon_are_dead_before_any_expansion() {
+        // Agent a goes from (0, 1) to (4, 1), round the wall by the top or the bottom row;
+        // agents t and b sit at (2, 0) and (2, 2), each barring a from its cell from some time.
+        let grid = Grid::from_ascii(".....\n.###.\n.....").unwrap();
+        let agents = vec![
+            Agent::new("a", Cell::new(0, 1), Cell::new(4, 1)),
+            Agent::new("t", Cell::new(0, 0), Cell::new(2, 0)),
+            Agent::new("b", Cell::new(0, 2), Cell::new(2, 2)),
+        ];
+        let instance = Instance::new(grid.clone(), agents).unwrap();
+        let (top, bottom) = (instance.goal(1), instance.goal(2));
+        let barrier = |cell, t| Constraint::Barrier { cell, t };
+        // a reaches either barrier cell at t = 3 at the earliest.
+        let cases = [
+            (vec![barrier(top, 3), barrier(bottom, 3)], None),
+            (vec![barrier(top, 3)], Some(6)),
+            (vec![barrier(top, 3), barrier(bottom, 4)], Some(6)),
+        ];
+        for (constraints, cost) in cases {
+            let table = ConstraintTable::new(instance.goal(0), constraints.iter().copied());
+            let mut owned: Vec<(CellId, usize, u32)> = table
+                .barriers()
+                .map(|(cell, from)| (cell, if cell == top { 1 } else { 2 }, from))
+                .collect();
+            owned.sort_unstable();
+            let cuts: Vec<CellId> = owned.iter().map(|&(cell, _, _)| cell).collect();
+            let zone = DeadZone {
+                behind: Rc::new(DeadZone::cells_behind(&grid, instance.goal(0), &cuts)),
+                barriers: owned
+                    .iter()
+                    .map(|&(_, owner, from)| (owner, from))
+                    .collect(),
+            };
+            let cat = Cat::default();
+            let query = Query {
+                instance: &instance,
+                agent: 0,
+                table: &table,
+                cat: &cat,
+                cat_agent: 0,
+                own: None,
+                dead_zone: Some(&zone),
             };
             let mut expanded = 0;
             let found = find_path(&query, &mut expanded);

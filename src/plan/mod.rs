@@ -94,6 +94,7 @@ pub fn initial_paths(instance: &Instance, how: InitialPaths) -> Vec<(Vec<Cell>, 
                         cat: &cat,
                         cat_agent: agent,
                         own: None,
+                        dead_zone: None,
                     };
                     let path = low_level::find_path(&query, &mut 0)?;
                     (path.cells, path.cost)

@@ -36,7 +36,7 @@ use symmetry::{CorridorTimes, Split, Symmetry};
 
 use super::constraints::{Constraint, ConstraintTable};
 use super::hash::FxMap;
-use super::low_level::{self, Cat, Path, Query};
+use super::low_level::{self, Cat, DeadZone, Path, Query};
 use super::solution::ConflictTally;
 use super::{
     HaltReason, HighLevelHeuristic, InitialPaths, Instance, Options, PlanError, Stats,
@@ -163,6 +163,10 @@ pub(crate) struct Cbs<'a> {
     /// [`Cbs::dependent`]'s answers, by the same key as `pair_weights`.
     dependencies: FxMap<(usize, SetId, usize, SetId), Option<bool>>,
     corridor_times: CorridorTimes,
+    /// Each goal's agent (instance indices), for the distances to a barrier's cell.
+    goal_owners: FxMap<super::CellId, usize>,
+    /// [`DeadZone::cells_behind`], by instance agent and barrier cells (sorted).
+    behind: FxMap<(usize, Vec<super::CellId>), Rc<Vec<u64>>>,
     incumbent: Option<Incumbent>,
     /// Asked after `options.incumbent_after` expanded CT nodes, then each time the count doubles.
     incumbent_source: Option<IncumbentSource<'a>>,
@@ -211,6 +215,10 @@ impl<'a> Cbs<'a> {
             pair_weights: FxMap::default(),
             dependencies: FxMap::default(),
             corridor_times: CorridorTimes::default(),
+            goal_owners: (0..instance.n_agents())
+                .map(|a| (instance.goal(a), a))
+                .collect(),
+            behind: FxMap::default(),
             incumbent: None,
             incumbent_source: None,
             next_incumbent_at: 0,
@@ -546,6 +554,7 @@ impl<'a> Cbs<'a> {
     ) -> Option<(Path, u64)> {
         let agent = self.agents[local];
         let table = ConstraintTable::new(self.instance.goal(agent), constraints.iter().copied());
+        let dead_zone = self.dead_zone(agent, &table);
         let query = Query {
             instance: self.instance,
             agent,
@@ -553,6 +562,7 @@ impl<'a> Cbs<'a> {
             cat,
             cat_agent: local,
             own,
+            dead_zone: dead_zone.as_ref(),
         };
         self.stats.low_level_calls += 1;
         let expansions = &mut self.stats.low_level_expansions;
@@ -563,6 +573,37 @@ impl<'a> Cbs<'a> {
             }),
             Some(w) => low_level::find_path_focal(&query, w, expansions),
         }
+    }
+
+    /// The [`DeadZone`] of the table's barriers on other agents' goals, when they cut `agent`'s
+    /// start off from its goal; the cells behind them cached per agent and barrier cells.
+    fn dead_zone(&mut self, agent: usize, table: &ConstraintTable) -> Option<DeadZone> {
+        let mut owned: Vec<(super::CellId, usize, u32)> = table
+            .barriers()
+            .filter_map(|(cell, from)| Some((cell, *self.goal_owners.get(&cell)?, from)))
+            .collect();
+        if owned.is_empty() {
+            return None;
+        }
+        owned.sort_unstable();
+        let cuts: Vec<super::CellId> = owned.iter().map(|&(cell, _, _)| cell).collect();
+        let instance = self.instance;
+        let behind = self
+            .behind
+            .entry((agent, cuts))
+            .or_insert_with_key(|(_, cuts)| {
+                let grid = instance.grid();
+                Rc::new(DeadZone::cells_behind(grid, instance.goal(agent), cuts))
+            });
+        // Barriers the start is not behind cannot trap the agent: it never needs to pass them.
+        let start = instance.start(agent).idx();
+        (behind[start / 64] & (1 << (start % 64)) != 0).then(|| DeadZone {
+            behind: Rc::clone(behind),
+            barriers: owned
+                .iter()
+                .map(|&(_, owner, from)| (owner, from))
+                .collect(),
+        })
     }
 
     fn root(&mut self) -> Result<Node, PlanError> {
