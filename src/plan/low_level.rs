@@ -173,13 +173,44 @@ pub(crate) struct Query<'a> {
 /// K=50: 1 661 such searches in 10 s, 98 % of the heavy searches' states).
 pub(crate) struct DeadZone {
     /// A bit per cell: set when every path from the cell to the goal passes a barrier cell.
-    pub(crate) behind: Rc<Vec<u64>>,
+    behind: Rc<Vec<u64>>,
     /// Each barrier's owner (its distance table gives each cell's cost to the barrier cell) and
     /// first forbidden time.
-    pub(crate) barriers: Vec<(usize, u32)>,
+    barriers: Vec<(usize, u32)>,
 }
 
 impl DeadZone {
+    /// The dead zone of `agent`'s barriers in `table` on other agents' goals (`owner` names the
+    /// agent whose goal a cell is), when they cut its start off from its goal. `behind` gives
+    /// [`DeadZone::cells_behind`] for the sorted barrier cells (the caller may cache it).
+    pub(crate) fn of(
+        instance: &Instance,
+        agent: usize,
+        table: &ConstraintTable,
+        owner: impl Fn(CellId) -> Option<usize>,
+        behind: impl FnOnce(&[CellId]) -> Rc<Vec<u64>>,
+    ) -> Option<DeadZone> {
+        let mut owned: Vec<(CellId, usize, u32)> = table
+            .barriers()
+            .filter_map(|(cell, from)| Some((cell, owner(cell)?, from)))
+            .collect();
+        if owned.is_empty() {
+            return None;
+        }
+        owned.sort_unstable();
+        let cuts: Vec<CellId> = owned.iter().map(|&(cell, _, _)| cell).collect();
+        let behind = behind(&cuts);
+        // Barriers the start is not behind cannot trap the agent: it never needs to pass them.
+        let start = instance.start(agent).idx();
+        (behind[start / 64] & (1 << (start % 64)) != 0).then(|| DeadZone {
+            behind,
+            barriers: owned
+                .iter()
+                .map(|&(_, owner, from)| (owner, from))
+                .collect(),
+        })
+    }
+
     /// The bits of the cells from which every path to `goal` passes one of `cuts` (`cuts`
     /// included).
     pub(crate) fn cells_behind(grid: &Grid, goal: CellId, cuts: &[CellId]) -> Vec<u64> {
@@ -720,6 +751,36 @@ mod tests {
         }
     }
 
+    /// Agent 0's search under `constraints` (and the dead zone of their barriers): the cost
+    /// found, after checking that a search finding nothing expanded no state.
+    fn cost_under(instance: &Instance, constraints: &[Constraint]) -> Option<u64> {
+        let table = ConstraintTable::new(instance.goal(0), constraints.iter().copied());
+        let owner = |cell| (1..instance.n_agents()).find(|&a| instance.goal(a) == cell);
+        let zone = DeadZone::of(instance, 0, &table, owner, |cuts| {
+            Rc::new(DeadZone::cells_behind(
+                instance.grid(),
+                instance.goal(0),
+                cuts,
+            ))
+        });
+        let cat = Cat::default();
+        let query = Query {
+            instance,
+            agent: 0,
+            table: &table,
+            cat: &cat,
+            cat_agent: 0,
+            own: None,
+            dead_zone: zone.as_ref(),
+        };
+        let mut expanded = 0;
+        let cost = find_path(&query, &mut expanded).map(|p| p.cost);
+        if cost.is_none() {
+            assert_eq!(expanded, 0, "{constraints:?}");
+        }
+        cost
+    }
+
     #[test]
     fn a_goal_due_too_soon_is_dead_before_any_expansion() {
         // From (0, 0) to (5, 4): 9 steps on the open grid; on the dear one, every path crosses a
@@ -743,23 +804,7 @@ mod tests {
         for (grid, constraints, cost) in cases {
             let agents = vec![Agent::new("a", Cell::new(0, 0), Cell::new(5, 4))];
             let instance = Instance::new(grid.clone(), agents).unwrap();
-            let table = ConstraintTable::new(instance.goal(0), constraints.iter().copied());
-            let cat = Cat::default();
-            let query = Query {
-                instance: &instance,
-                agent: 0,
-                table: &table,
-                cat: &cat,
-                cat_agent: 0,
-                own: None,
-                dead_zone: None,
-            };
-            let mut expanded = 0;
-            let found = find_path(&query, &mut expanded);
-            assert_eq!(found.as_ref().map(|p| p.cost), cost, "{constraints:?}");
-            if cost.is_none() {
-                assert_eq!(expanded, 0, "{constraints:?}");
-            }
+            assert_eq!(cost_under(&instance, &constraints), cost, "{constraints:?}");
         }
     }
 
@@ -773,7 +818,7 @@ mod tests {
             Agent::new("t", Cell::new(0, 0), Cell::new(2, 0)),
             Agent::new("b", Cell::new(0, 2), Cell::new(2, 2)),
         ];
-        let instance = Instance::new(grid.clone(), agents).unwrap();
+        let instance = Instance::new(grid, agents).unwrap();
         let (top, bottom) = (instance.goal(1), instance.goal(2));
         let barrier = |cell, t| Constraint::Barrier { cell, t };
         // a reaches either barrier cell at t = 3 at the earliest.
@@ -783,36 +828,7 @@ mod tests {
             (vec![barrier(top, 3), barrier(bottom, 4)], Some(6)),
         ];
         for (constraints, cost) in cases {
-            let table = ConstraintTable::new(instance.goal(0), constraints.iter().copied());
-            let mut owned: Vec<(CellId, usize, u32)> = table
-                .barriers()
-                .map(|(cell, from)| (cell, if cell == top { 1 } else { 2 }, from))
-                .collect();
-            owned.sort_unstable();
-            let cuts: Vec<CellId> = owned.iter().map(|&(cell, _, _)| cell).collect();
-            let zone = DeadZone {
-                behind: Rc::new(DeadZone::cells_behind(&grid, instance.goal(0), &cuts)),
-                barriers: owned
-                    .iter()
-                    .map(|&(_, owner, from)| (owner, from))
-                    .collect(),
-            };
-            let cat = Cat::default();
-            let query = Query {
-                instance: &instance,
-                agent: 0,
-                table: &table,
-                cat: &cat,
-                cat_agent: 0,
-                own: None,
-                dead_zone: Some(&zone),
-            };
-            let mut expanded = 0;
-            let found = find_path(&query, &mut expanded);
-            assert_eq!(found.as_ref().map(|p| p.cost), cost, "{constraints:?}");
-            if cost.is_none() {
-                assert_eq!(expanded, 0, "{constraints:?}");
-            }
+            assert_eq!(cost_under(&instance, &constraints), cost, "{constraints:?}");
         }
     }
 }

@@ -575,34 +575,17 @@ impl<'a> Cbs<'a> {
         }
     }
 
-    /// The [`DeadZone`] of the table's barriers on other agents' goals, when they cut `agent`'s
-    /// start off from its goal; the cells behind them cached per agent and barrier cells.
+    /// The [`DeadZone`] of `agent`'s barriers, the cells behind them cached per agent and
+    /// barrier cells.
     fn dead_zone(&mut self, agent: usize, table: &ConstraintTable) -> Option<DeadZone> {
-        let mut owned: Vec<(super::CellId, usize, u32)> = table
-            .barriers()
-            .filter_map(|(cell, from)| Some((cell, *self.goal_owners.get(&cell)?, from)))
-            .collect();
-        if owned.is_empty() {
-            return None;
-        }
-        owned.sort_unstable();
-        let cuts: Vec<super::CellId> = owned.iter().map(|&(cell, _, _)| cell).collect();
-        let instance = self.instance;
-        let behind = self
-            .behind
-            .entry((agent, cuts))
-            .or_insert_with_key(|(_, cuts)| {
+        let (instance, owners, cache) = (self.instance, &self.goal_owners, &mut self.behind);
+        let owner = |cell| owners.get(&cell).copied();
+        DeadZone::of(instance, agent, table, owner, |cuts| {
+            let behind = cache.entry((agent, cuts.to_vec())).or_insert_with(|| {
                 let grid = instance.grid();
                 Rc::new(DeadZone::cells_behind(grid, instance.goal(agent), cuts))
             });
-        // Barriers the start is not behind cannot trap the agent: it never needs to pass them.
-        let start = instance.start(agent).idx();
-        (behind[start / 64] & (1 << (start % 64)) != 0).then(|| DeadZone {
-            behind: Rc::clone(behind),
-            barriers: owned
-                .iter()
-                .map(|&(_, owner, from)| (owner, from))
-                .collect(),
+            Rc::clone(behind)
         })
     }
 
