@@ -576,14 +576,17 @@ impl<'a> Cbs<'a> {
     }
 
     /// The [`DeadZone`] of `agent`'s barriers, the cells behind them cached per agent and
-    /// barrier cells.
+    /// barrier cells (and counted in the memory estimate: a long search meets many sets).
     fn dead_zone(&mut self, agent: usize, table: &ConstraintTable) -> Option<DeadZone> {
-        let (instance, owners, cache) = (self.instance, &self.goal_owners, &mut self.behind);
+        let instance = self.instance;
+        let (owners, cache, memory) = (&self.goal_owners, &mut self.behind, &mut self.memory);
         let owner = |cell| owners.get(&cell).copied();
         DeadZone::of(instance, agent, table, owner, |cuts| {
             let behind = cache.entry((agent, cuts.to_vec())).or_insert_with(|| {
                 let grid = instance.grid();
-                Rc::new(DeadZone::cells_behind(grid, instance.goal(agent), cuts))
+                let cells = DeadZone::cells_behind(grid, instance.goal(agent), cuts);
+                *memory += cells.capacity() * size_of::<u64>() + size_of_val(cuts);
+                Rc::new(cells)
             });
             Rc::clone(behind)
         })
