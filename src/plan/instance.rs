@@ -43,6 +43,8 @@ pub struct Instance {
     agents: Vec<Agent>,
     starts: Vec<CellId>,
     goals: Vec<CellId>,
+    /// The agent whose goal each goal cell is (goals are distinct).
+    goal_of: HashMap<CellId, usize>,
     /// `dist[i][c]`: the cheapest cost (unweighted by priority) from cell `c` to agent `i`'s goal.
     dist: Vec<Vec<u32>>,
     /// `times[i][c]`: the fewest steps from agent `i`'s start to cell `c`, built when first asked
@@ -131,6 +133,7 @@ impl Instance {
             agents,
             starts,
             goals,
+            goal_of,
             dist,
         })
     }
@@ -156,6 +159,11 @@ impl Instance {
 
     pub(crate) fn goal(&self, agent: usize) -> CellId {
         self.goals[agent]
+    }
+
+    /// The agent whose goal `cell` is, if any.
+    pub(crate) fn goal_owner(&self, cell: CellId) -> Option<usize> {
+        self.goal_of.get(&cell).copied()
     }
 
     pub(crate) fn priority(&self, agent: usize) -> u64 {

@@ -180,19 +180,18 @@ pub(crate) struct DeadZone {
 }
 
 impl DeadZone {
-    /// The dead zone of `agent`'s barriers in `table` on other agents' goals (`owner` names the
-    /// agent whose goal a cell is), when they cut its start off from its goal. `behind` gives
-    /// [`DeadZone::cells_behind`] for the sorted barrier cells (the caller may cache it).
+    /// The dead zone of `agent`'s barriers in `table` on other agents' goals, when they cut its
+    /// start off from its goal. `behind` gives [`DeadZone::cells_behind`] for the sorted barrier
+    /// cells (the caller may cache it).
     pub(crate) fn of(
         instance: &Instance,
         agent: usize,
         table: &ConstraintTable,
-        owner: impl Fn(CellId) -> Option<usize>,
         behind: impl FnOnce(&[CellId]) -> Rc<Vec<u64>>,
     ) -> Option<DeadZone> {
         let mut owned: Vec<(CellId, usize, u32)> = table
             .barriers()
-            .filter_map(|(cell, from)| Some((cell, owner(cell)?, from)))
+            .filter_map(|(cell, from)| Some((cell, instance.goal_owner(cell)?, from)))
             .collect();
         if owned.is_empty() {
             return None;
@@ -201,8 +200,7 @@ impl DeadZone {
         let cuts: Vec<CellId> = owned.iter().map(|&(cell, _, _)| cell).collect();
         let behind = behind(&cuts);
         // Barriers the start is not behind cannot trap the agent: it never needs to pass them.
-        let start = instance.start(agent).idx();
-        (behind[start / 64] & (1 << (start % 64)) != 0).then(|| DeadZone {
+        is_set(&behind, instance.start(agent)).then(|| DeadZone {
             behind,
             barriers: owned
                 .iter()
@@ -228,8 +226,7 @@ impl DeadZone {
     /// its time: an owner's cost from `cell` to its goal takes at least cost / (P × max cost)
     /// steps.
     fn traps(&self, instance: &Instance, cell: CellId, t: u32) -> bool {
-        let i = cell.idx();
-        if self.behind[i / 64] & (1 << (i % 64)) == 0 {
+        if !is_set(&self.behind, cell) {
             return false;
         }
         self.barriers.iter().all(|&(owner, from)| {
@@ -239,6 +236,12 @@ impl DeadZone {
                 .is_none_or(|cost| u64::from(t) + cost.div_ceil(per_step) >= u64::from(from))
         })
     }
+}
+
+/// Whether `cell`'s bit is set in a bit-per-cell set.
+fn is_set(bits: &[u64], cell: CellId) -> bool {
+    let i = cell.idx();
+    bits[i / 64] & (1 << (i % 64)) != 0
 }
 
 struct Node {
@@ -755,8 +758,7 @@ mod tests {
     /// found, after checking that a search finding nothing expanded no state.
     fn cost_under(instance: &Instance, constraints: &[Constraint]) -> Option<u64> {
         let table = ConstraintTable::new(instance.goal(0), constraints.iter().copied());
-        let owner = |cell| (1..instance.n_agents()).find(|&a| instance.goal(a) == cell);
-        let zone = DeadZone::of(instance, 0, &table, owner, |cuts| {
+        let zone = DeadZone::of(instance, 0, &table, |cuts| {
             Rc::new(DeadZone::cells_behind(
                 instance.grid(),
                 instance.goal(0),

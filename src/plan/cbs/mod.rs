@@ -163,8 +163,6 @@ pub(crate) struct Cbs<'a> {
     /// [`Cbs::dependent`]'s answers, by the same key as `pair_weights`.
     dependencies: FxMap<(usize, SetId, usize, SetId), Option<bool>>,
     corridor_times: CorridorTimes,
-    /// Each goal's agent (instance indices), for the distances to a barrier's cell.
-    goal_owners: FxMap<super::CellId, usize>,
     /// [`DeadZone::cells_behind`], by instance agent and barrier cells (sorted).
     behind: FxMap<(usize, Vec<super::CellId>), Rc<Vec<u64>>>,
     incumbent: Option<Incumbent>,
@@ -215,9 +213,6 @@ impl<'a> Cbs<'a> {
             pair_weights: FxMap::default(),
             dependencies: FxMap::default(),
             corridor_times: CorridorTimes::default(),
-            goal_owners: (0..instance.n_agents())
-                .map(|a| (instance.goal(a), a))
-                .collect(),
             behind: FxMap::default(),
             incumbent: None,
             incumbent_source: None,
@@ -578,10 +573,8 @@ impl<'a> Cbs<'a> {
     /// The [`DeadZone`] of `agent`'s barriers, the cells behind them cached per agent and
     /// barrier cells (and counted in the memory estimate: a long search meets many sets).
     fn dead_zone(&mut self, agent: usize, table: &ConstraintTable) -> Option<DeadZone> {
-        let instance = self.instance;
-        let (owners, cache, memory) = (&self.goal_owners, &mut self.behind, &mut self.memory);
-        let owner = |cell| owners.get(&cell).copied();
-        DeadZone::of(instance, agent, table, owner, |cuts| {
+        let (instance, cache, memory) = (self.instance, &mut self.behind, &mut self.memory);
+        DeadZone::of(instance, agent, table, |cuts| {
             let behind = cache.entry((agent, cuts.to_vec())).or_insert_with(|| {
                 let grid = instance.grid();
                 let cells = DeadZone::cells_behind(grid, instance.goal(agent), cuts);
