@@ -118,7 +118,7 @@ pub(crate) fn solve_constrained(
     let mut search = cbs::Cbs::new(instance, options, agents, base);
     if unconstrained {
         let mut anytime = realtime::Anytime::new(instance);
-        let source = Box::new(move |halt: &Halt| anytime.round(halt));
+        let source = Box::new(move |halt: &Halt, work: Option<u64>| anytime.round(halt, work));
         search = search.with_incumbent_source(source);
     }
     let outcome = search.run().map_err(|e| match e {

@@ -125,10 +125,13 @@ struct State {
     sets: Vec<std::cell::Cell<Option<SetId>>>,
 }
 
-/// Where the search gets its incumbents: each call returns a complete conflict-free plan (one
-/// path per local agent) cheaper than the last one, or `None`; an error ends the search.
+/// Where the search gets its incumbents: each call, given the halt and, in optimal mode, the
+/// low-level states CBS expanded since it last asked (the work the call may match), returns a
+/// complete conflict-free plan (one path per local agent) cheaper than the last one, or `None`;
+/// an error ends the search. Focal search sets no such cap: on large fleets its plans come from
+/// the incumbent far more than from its own nodes.
 pub(crate) type IncumbentSource<'a> =
-    Box<dyn FnMut(&super::Halt) -> Result<Option<Vec<Path>>, PlanError> + 'a>;
+    Box<dyn FnMut(&super::Halt, Option<u64>) -> Result<Option<Vec<Path>>, PlanError> + 'a>;
 
 /// A complete plan found outside the search, and its sum of costs: an upper bound.
 struct Incumbent {
@@ -169,6 +172,8 @@ pub(crate) struct Cbs<'a> {
     /// Asked after `options.incumbent_after` expanded CT nodes, then each time the count doubles.
     incumbent_source: Option<IncumbentSource<'a>>,
     next_incumbent_at: u64,
+    /// `stats.low_level_expansions` when CBS last asked for an incumbent.
+    work_at_incumbent: u64,
     /// Bytes held by the CT nodes and the MDD cache, estimated as they are stored; the search
     /// halts past `options.memory_limit` instead of exhausting the machine.
     memory: usize,
@@ -217,6 +222,7 @@ impl<'a> Cbs<'a> {
             incumbent: None,
             incumbent_source: None,
             next_incumbent_at: 0,
+            work_at_incumbent: 0,
             root_paths: None,
             memory: 0,
             stats,
@@ -417,7 +423,10 @@ impl<'a> Cbs<'a> {
             return Ok(());
         };
         let started = Instant::now();
-        let found = source(&self.options.halt);
+        let work = self.stats.low_level_expansions - self.work_at_incumbent;
+        self.work_at_incumbent = self.stats.low_level_expansions;
+        let cap = self.options.suboptimality.is_none().then_some(work);
+        let found = source(&self.options.halt, cap);
         self.stats.incumbent_s += started.elapsed().as_secs_f64();
         let Some(paths) = found? else { return Ok(()) };
         let soc = paths.iter().map(|p| p.cost).sum();

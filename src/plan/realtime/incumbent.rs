@@ -12,7 +12,11 @@ use crate::plan::{CellId, Halt, Instance, PlanError};
 
 /// LNS iterations of the first round per agent (each iteration replans 8 agents, so every agent
 /// is replanned about 40 times); each later round runs twice as many as the one before, as CBS
-/// asks again each time its expanded nodes double: the two share the time about evenly.
+/// asks again each time its expanded nodes double. For optimal CBS a round also stops once its
+/// low level has expanded as many states as CBS's did since it last asked, so the two share the
+/// work about evenly even where an LNS iteration costs far more than a CT node
+/// (warehouse-10-20-10-2-1 random-1 K=100: 1.3 s of LNS for 0.1 s of CBS before). Focal search
+/// sets no such cap: on large fleets its plans come from the incumbent.
 const FIRST_ROUND_ITERATIONS_PER_AGENT: u64 = 5;
 /// The share of the time a halting CBS has left that one round may take.
 const ROUND_SHARE: f64 = 0.25;
@@ -27,7 +31,7 @@ pub(crate) fn polish(
 ) -> Vec<Path> {
     let mut lns = lns_over(instance, paths);
     let clock = Clock::new(Instant::now(), share_left(halt, 1.0));
-    lns.run(Some(iterations), &clock);
+    lns.run(Some(iterations), None, &clock);
     lns.cbs_paths()
 }
 
@@ -75,12 +79,17 @@ impl<'a> Anytime<'a> {
         }
     }
 
-    /// One round within [`ROUND_SHARE`] of the time `halt` leaves: the paths and their costs
-    /// when the plan got cheaper, `None` when it did not (or no complete plan was found).
+    /// One round within [`ROUND_SHARE`] of the time `halt` leaves and, with `work`, about that
+    /// many low-level states of LNS: the paths and their costs when the plan got cheaper, `None` when it did
+    /// not (or no complete plan was found).
     ///
     /// # Errors
     /// [`PlanError::Infeasible`] when LaCAM proves that no plan exists.
-    pub(crate) fn round(&mut self, halt: &Halt) -> Result<Option<Vec<Path>>, PlanError> {
+    pub(crate) fn round(
+        &mut self,
+        halt: &Halt,
+        work: Option<u64>,
+    ) -> Result<Option<Vec<Path>>, PlanError> {
         if !self.promising {
             return Ok(None);
         }
@@ -120,12 +129,57 @@ impl<'a> Anytime<'a> {
             return Ok(None);
         };
         let first = FIRST_ROUND_ITERATIONS_PER_AGENT * self.instance.n_agents() as u64;
-        lns.run(Some(first << self.rounds.min(20)), &clock);
+        lns.run(Some(first << self.rounds.min(20)), work, &clock);
         self.rounds += 1;
         if lns.soc() >= before {
             self.promising = false;
             return Ok(None);
         }
         Ok(Some(lns.cbs_paths()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::realtime::RealtimeOptions;
+    use crate::plan::{Agent, Cell, Grid};
+
+    #[test]
+    fn lns_stops_at_its_work_budget() {
+        // Six agents criss-crossing an open 8 × 8 grid, from a prioritised plan.
+        let grid = Grid::from_ascii(&["........"; 8].join("\n")).unwrap();
+        let trips = [
+            (0, 0, 7, 7),
+            (7, 0, 0, 7),
+            (0, 7, 7, 0),
+            (7, 7, 0, 0),
+            (3, 0, 4, 7),
+            (0, 4, 7, 3),
+        ];
+        let agents = trips
+            .iter()
+            .enumerate()
+            .map(|(i, &(sx, sy, gx, gy))| {
+                Agent::new(format!("a{i}"), Cell::new(sx, sy), Cell::new(gx, gy))
+            })
+            .collect();
+        let instance = Instance::new(grid, agents).unwrap();
+        let plan = solve(&instance, &RealtimeOptions::deterministic(0, 0))
+            .unwrap()
+            .plan;
+        let grid = instance.grid();
+        let paths: Vec<Vec<CellId>> = plan
+            .paths
+            .iter()
+            .map(|p| p.iter().map(|&c| grid.id(c).unwrap()).collect())
+            .collect();
+        let clock = Clock::unlimited();
+        let mut lns = lns_over(&instance, paths.clone());
+        assert_eq!(lns.run(Some(5), None, &clock).0, 5);
+        // The first iteration replans agents, which expands states: the budget of 1 is spent.
+        let mut lns = lns_over(&instance, paths);
+        assert_eq!(lns.run(Some(5), Some(1), &clock).0, 1);
+        assert!(lns.low_level().0 >= 1);
     }
 }

@@ -110,11 +110,14 @@ impl<'a> Lns<'a> {
         (self.astar.expansions, self.astar.calls)
     }
 
-    /// Runs up to `max_iterations` iterations (unbounded when `None`) or until the clock runs
-    /// out; returns the iterations run and the improvements found.
+    /// Runs up to `max_iterations` iterations (unbounded when `None`), until the clock runs out
+    /// or, with `max_expansions`, until its low level has expanded that many states in this run
+    /// (a budget in work, not time, keeps the run deterministic); returns the iterations run and
+    /// the improvements found.
     pub(super) fn run(
         &mut self,
         max_iterations: Option<u64>,
+        max_expansions: Option<u64>,
         clock: &Clock,
     ) -> (u64, Vec<Improvement>) {
         let mut improvements = Vec::new();
@@ -123,7 +126,11 @@ impl<'a> Lns<'a> {
             return (0, improvements);
         }
         let mut neighbourhood = Vec::with_capacity(self.size);
-        while max_iterations.is_none_or(|m| iteration < m) && !clock.out() {
+        let work_until = max_expansions.map(|m| self.astar.expansions.saturating_add(m));
+        while max_iterations.is_none_or(|m| iteration < m)
+            && work_until.is_none_or(|w| self.astar.expansions < w)
+            && !clock.out()
+        {
             iteration += 1;
             let kind = self.pick_kind();
             neighbourhood.clear();

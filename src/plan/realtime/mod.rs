@@ -429,7 +429,7 @@ pub fn solve_released(
         (None, None) => Some(0),
         (_, cap) => cap,
     };
-    let (iterations, improvements) = search.run(iterations_cap, &clock);
+    let (iterations, improvements) = search.run(iterations_cap, None, &clock);
     let (expansions, calls) = search.low_level();
     let (paths, _) = search.into_paths();
     let outcomes = paths

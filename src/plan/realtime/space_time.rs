@@ -185,6 +185,7 @@ impl SpaceTimeAstar {
         while let Some(Reverse((_, _, idx))) = self.open.pop() {
             let node = self.nodes[idx as usize];
             if node.cell == goal && node.t >= earliest_end {
+                self.expansions += expanded;
                 return Some(self.path_to(idx));
             }
             expanded += 1;
@@ -284,6 +285,8 @@ mod tests {
         let clock = Clock::unlimited();
         let first = astar.plan(&inst, 0, &table, &[], u64::MAX, &clock).unwrap();
         assert_eq!(first.len(), 4);
+        // A search that succeeds counts its states too: the start and the two cells after it.
+        assert_eq!(astar.expansions, 3);
         table.add(0, &first);
         let second = astar.plan(&inst, 1, &table, &[], u64::MAX, &clock).unwrap();
         // a1 must step into the siding at (2, 1) and let a0 pass.
