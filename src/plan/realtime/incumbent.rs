@@ -64,8 +64,7 @@ pub(crate) struct Anytime<'a> {
     lns: Option<Lns<'a>>,
     /// Rounds of LNS run so far.
     rounds: u32,
-    /// False once a round found no plan, or ran all its iterations without an improvement:
-    /// later rounds would add nothing.
+    /// False once a round found no plan or no improvement: later rounds would add nothing.
     promising: bool,
 }
 
@@ -81,9 +80,8 @@ impl<'a> Anytime<'a> {
     }
 
     /// One round within [`ROUND_SHARE`] of the time `halt` leaves and, with `work`, about that
-    /// many low-level states of LNS: the paths and their costs when the plan got cheaper, `None`
-    /// when it did not (or no complete plan was found). A round that runs all its iterations
-    /// without a gain ends the rounds.
+    /// many low-level states of LNS: the paths and their costs when the plan got cheaper, `None` when it did
+    /// not (or no complete plan was found).
     ///
     /// # Errors
     /// [`PlanError::Infeasible`] when LaCAM proves that no plan exists.
@@ -131,13 +129,10 @@ impl<'a> Anytime<'a> {
             return Ok(None);
         };
         let first = FIRST_ROUND_ITERATIONS_PER_AGENT * self.instance.n_agents() as u64;
-        let iterations = first << self.rounds.min(20);
-        let (ran, _) = lns.run(Some(iterations), work, &clock);
+        lns.run(Some(first << self.rounds.min(20)), work, &clock);
         self.rounds += 1;
         if lns.soc() >= before {
-            // A round the work cap cut short proves nothing: CBS's next share may be larger.
-            let cut_by_work = ran < iterations && !clock.out();
-            self.promising = cut_by_work;
+            self.promising = false;
             return Ok(None);
         }
         Ok(Some(lns.cbs_paths()))
@@ -186,26 +181,5 @@ mod tests {
         let mut lns = lns_over(&instance, paths);
         assert_eq!(lns.run(Some(5), Some(1), &clock).0, 1);
         assert!(lns.low_level().0 >= 1);
-    }
-
-    #[test]
-    fn only_a_full_round_without_gain_ends_the_rounds() {
-        // Two agents on separate rows: the first plan is optimal, no round can improve it.
-        let grid = Grid::from_ascii("......\n......\n......").unwrap();
-        let agents = vec![
-            Agent::new("a", Cell::new(0, 0), Cell::new(5, 0)),
-            Agent::new("b", Cell::new(0, 2), Cell::new(5, 2)),
-        ];
-        let instance = Instance::new(grid, agents).unwrap();
-        for (work, promising) in [(Some(1), true), (None, false)] {
-            let mut anytime = Anytime::new(&instance);
-            let first = anytime.round(&Halt::never(), work).unwrap();
-            assert_eq!(
-                first.map(|p| p.iter().map(|p| p.cost).sum::<u64>()),
-                Some(10)
-            );
-            assert!(anytime.round(&Halt::never(), work).unwrap().is_none());
-            assert_eq!(anytime.promising, promising, "{work:?}");
-        }
     }
 }
