@@ -65,6 +65,9 @@ pub(crate) struct Anytime<'a> {
     /// Rounds of LNS run so far.
     rounds: u32,
     /// False once a round found no plan or no improvement: later rounds would add nothing.
+    /// Even a round the work cap cut short ends them: going on anyway (larger rounds as CBS's
+    /// work grows) found the same optima later and slowed the searches CBS ends by itself
+    /// (room-64-64-8 random-1 K=50: 8.5 → 15.1 s, the same CT nodes).
     promising: bool,
 }
 
@@ -181,5 +184,26 @@ mod tests {
         let mut lns = lns_over(&instance, paths);
         assert_eq!(lns.run(Some(5), Some(1), &clock).0, 1);
         assert!(lns.low_level().0 >= 1);
+    }
+
+    #[test]
+    fn a_round_without_gain_ends_the_rounds() {
+        // Two agents on separate rows: the first plan is optimal, no round can improve it.
+        let grid = Grid::from_ascii("......\n......\n......").unwrap();
+        let agents = vec![
+            Agent::new("a", Cell::new(0, 0), Cell::new(5, 0)),
+            Agent::new("b", Cell::new(0, 2), Cell::new(5, 2)),
+        ];
+        let instance = Instance::new(grid, agents).unwrap();
+        for work in [Some(1), None] {
+            let mut anytime = Anytime::new(&instance);
+            let first = anytime.round(&Halt::never(), work).unwrap();
+            assert_eq!(
+                first.map(|p| p.iter().map(|p| p.cost).sum::<u64>()),
+                Some(10)
+            );
+            assert!(anytime.round(&Halt::never(), work).unwrap().is_none());
+            assert!(!anytime.promising, "{work:?}");
+        }
     }
 }
