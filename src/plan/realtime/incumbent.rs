@@ -83,8 +83,8 @@ impl<'a> Anytime<'a> {
     }
 
     /// One round within [`ROUND_SHARE`] of the time `halt` leaves and, with `work`, about that
-    /// many low-level states of LNS: the paths and their costs when the plan got cheaper, `None` when it did
-    /// not (or no complete plan was found).
+    /// many low-level states of LNS: the paths and their costs when the plan got cheaper, `None`
+    /// when it did not (or no complete plan was found).
     ///
     /// # Errors
     /// [`PlanError::Infeasible`] when LaCAM proves that no plan exists.
