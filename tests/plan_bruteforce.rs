@@ -111,55 +111,74 @@ struct Case {
 }
 
 fn case() -> impl Strategy<Value = Case> {
-    (2u32..=4, 2u32..=4, 2usize..=3, any::<bool>()).prop_flat_map(
-        |(width, height, n_agents, uniform)| {
-            let cells = (width * height) as usize;
-            let cell = prop_oneof![1 => Just(None), 4 => (1u32..=5).prop_map(Some)];
-            let costs = proptest::collection::vec(cell, cells);
-            let picks = proptest::sample::subsequence(
-                (0..cells as u32).collect::<Vec<_>>(),
-                (2 * n_agents).min(cells),
-            );
-            let priorities = proptest::collection::vec(1u32..=3, n_agents);
-            (
-                costs,
-                picks,
-                proptest::sample::select(vec![0usize, 1]).prop_map(move |_| uniform),
-                priorities,
-            )
-                .prop_map(move |(mut costs, picks, uniform, priorities)| {
-                    if uniform {
-                        costs.iter_mut().flatten().for_each(|c| *c = 1);
-                    }
-                    let cell = |i: u32| Cell::new(i % width, i / width);
-                    let mut agents = Vec::new();
-                    let half = picks.len() / 2;
-                    // Starts are the first half of the picked cells, goals the second half, shuffled
-                    // by reversing so that agents cross.
-                    for i in 0..half {
-                        let mut agent = Agent::new(
-                            format!("a{i}"),
-                            cell(picks[i]),
-                            cell(picks[picks.len() - 1 - i]),
-                        );
-                        // Uniform grids get priorities too in every other agent: there an
-                        // agent costs more exactly when it arrives later, whatever its priority.
-                        agent.priority = if uniform && i % 2 == 0 {
-                            1
-                        } else {
-                            priorities[i]
-                        };
-                        agents.push(agent);
-                    }
-                    Case {
-                        width,
-                        height,
-                        costs,
-                        agents,
-                    }
-                })
-        },
-    )
+    case_of(2..=4, 2..=4, 2..=3)
+}
+
+/// Random cases of `agents` agents on grids of `widths` × `heights` cells.
+fn case_of(
+    widths: std::ops::RangeInclusive<u32>,
+    heights: std::ops::RangeInclusive<u32>,
+    agents: std::ops::RangeInclusive<usize>,
+) -> impl Strategy<Value = Case> {
+    (widths, heights, agents, any::<bool>()).prop_flat_map(|(width, height, n_agents, uniform)| {
+        let cells = (width * height) as usize;
+        let cell = prop_oneof![1 => Just(None), 4 => (1u32..=5).prop_map(Some)];
+        let costs = proptest::collection::vec(cell, cells);
+        let picks = proptest::sample::subsequence(
+            (0..cells as u32).collect::<Vec<_>>(),
+            (2 * n_agents).min(cells),
+        );
+        let priorities = proptest::collection::vec(1u32..=3, n_agents);
+        (
+            costs,
+            picks,
+            proptest::sample::select(vec![0usize, 1]).prop_map(move |_| uniform),
+            priorities,
+        )
+            .prop_map(move |(mut costs, picks, uniform, priorities)| {
+                if uniform {
+                    costs.iter_mut().flatten().for_each(|c| *c = 1);
+                }
+                let cell = |i: u32| Cell::new(i % width, i / width);
+                let mut agents = Vec::new();
+                let half = picks.len() / 2;
+                // Starts are the first half of the picked cells, goals the second half, shuffled
+                // by reversing so that agents cross.
+                for i in 0..half {
+                    let mut agent = Agent::new(
+                        format!("a{i}"),
+                        cell(picks[i]),
+                        cell(picks[picks.len() - 1 - i]),
+                    );
+                    // Uniform grids get priorities too in every other agent: there an
+                    // agent costs more exactly when it arrives later, whatever its priority.
+                    agent.priority = if uniform && i % 2 == 0 {
+                        1
+                    } else {
+                        priorities[i]
+                    };
+                    agents.push(agent);
+                }
+                Case {
+                    width,
+                    height,
+                    costs,
+                    agents,
+                }
+            })
+    })
+}
+
+/// The case with its agents' start and goal cells open (cost 1 where they were blocked), so
+/// that most four-agent cases make an instance.
+fn with_open_ends(mut case: Case) -> Case {
+    for agent in &case.agents {
+        for cell in [agent.start, agent.goal] {
+            let cost = &mut case.costs[(cell.y * case.width + cell.x) as usize];
+            cost.get_or_insert(1);
+        }
+    }
+    case
 }
 
 /// Maps where rectangle and corridor conflicts happen: an open room (3–5 × 3–5) or two end
@@ -436,7 +455,7 @@ proptest! {
     }
 
     #[test]
-    fn every_single_technique_is_optimal(case in case(), which in 0usize..7) {
+    fn every_single_technique_is_optimal(case in case(), which in 0usize..8) {
         let mut options = Options::plain();
         match which {
             0 => options.prioritize_conflicts = true,
@@ -451,7 +470,8 @@ proptest! {
                 options.dependency_splitting = true;
                 options.prioritize_conflicts = true;
             }
-            _ => options.heuristic = HighLevelHeuristic::Wdg,
+            6 => options.heuristic = HighLevelHeuristic::Wdg,
+            _ => options.heuristic = HighLevelHeuristic::WdgTriples,
         }
         check(&case, &options, 1.0, Budget::MayHalt)?;
     }
@@ -479,6 +499,23 @@ proptest! {
     fn an_incumbent_from_the_start_keeps_focal_search_within_its_bound(case in case()) {
         let options = Options { incumbent_after: Some(0), ..Options::default() };
         check(&case, &options.with_suboptimality(1.5), 1.5, Budget::MustSolve)?;
+    }
+}
+
+proptest! {
+    // Four agents: the first size where WDG weighs triples of agents (a search of three would
+    // weigh itself). The brute force's joint states grow as cells⁴, so the grids stay small.
+    #![proptest_config(ProptestConfig {
+        cases: 300,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(6),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn four_agents_are_optimal_with_triples(
+        case in case_of(3..=4, 2..=3, 4..=4).prop_map(with_open_ends)
+    ) {
+        check(&case, &Options::default(), 1.0, Budget::MayHalt)?;
     }
 }
 

@@ -17,6 +17,7 @@ fn every_option() -> Vec<(&'static str, Options)> {
     for (name, h) in [
         ("cg", HighLevelHeuristic::Cg),
         ("wdg", HighLevelHeuristic::Wdg),
+        ("wdg-triples", HighLevelHeuristic::WdgTriples),
     ] {
         let mut o = Options::plain();
         o.heuristic = h;

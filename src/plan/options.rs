@@ -12,6 +12,21 @@ pub enum HighLevelHeuristic {
     /// WDG: a minimum edge-weighted vertex cover of the graph of conflicting pairs, weighted by
     /// the exact extra cost of each pair, found by a small 2-agent CBS (Li et al. 2019).
     Wdg,
+    /// WDG that also weighs triples of agents (each agent with two of its neighbours in the
+    /// weighted graph) by a 3-agent CBS, and covers pairs and triples together. Optimal mode
+    /// with more than three agents; otherwise WDG.
+    WdgTriples,
+}
+
+impl HighLevelHeuristic {
+    /// Whether conflicting pairs are weighed by 2-agent sub-searches (WDG, with or without
+    /// triples).
+    pub fn weighs_pairs(self) -> bool {
+        matches!(
+            self,
+            HighLevelHeuristic::Wdg | HighLevelHeuristic::WdgTriples
+        )
+    }
 }
 
 /// How the root of CBS finds each agent's first, unconstrained path.
@@ -140,7 +155,7 @@ impl Default for Options {
         Options {
             suboptimality: None,
             halt: Halt::never(),
-            heuristic: HighLevelHeuristic::Wdg,
+            heuristic: HighLevelHeuristic::WdgTriples,
             prioritize_conflicts: true,
             bypass: true,
             target_reasoning: true,

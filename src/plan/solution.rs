@@ -105,6 +105,8 @@ pub struct Stats {
     pub mdds_built: u64,
     /// 2-agent sub-searches run for WDG edge weights.
     pub wdg_subproblems: u64,
+    /// 3-agent sub-searches run for WDG's triples.
+    pub wdg_triples: u64,
     /// Pairs whose MDDs were searched together for a conflict-free pair of optimal paths.
     pub dependency_checks: u64,
     /// Conflicts split as dependent pairs (each child makes one of the two arrive later).

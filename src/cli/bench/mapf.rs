@@ -27,7 +27,8 @@ pub struct MapfArgs {
     /// Plain CBS: every improvement off.
     #[arg(long)]
     pub plain: bool,
-    /// High-level heuristic: zero, cg or wdg (default: wdg, or zero with --plain).
+    /// High-level heuristic: zero, cg, wdg (pairs only) or wdg-triples (default: wdg-triples, or
+    /// zero with --plain).
     #[arg(long)]
     pub heuristic: Option<String>,
     /// Turn conflict prioritisation off.
@@ -102,9 +103,10 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
             "zero" => HighLevelHeuristic::Zero,
             "cg" => HighLevelHeuristic::Cg,
             "wdg" => HighLevelHeuristic::Wdg,
+            "wdg-triples" => HighLevelHeuristic::WdgTriples,
             other => {
                 return Err(Failure::bad_input(anyhow::anyhow!(
-                    "--heuristic must be zero, cg or wdg, found {other:?}"
+                    "--heuristic must be zero, cg, wdg or wdg-triples, found {other:?}"
                 )));
             }
         };

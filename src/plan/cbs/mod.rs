@@ -26,7 +26,7 @@ mod heuristic;
 mod mdd;
 mod symmetry;
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::rc::Rc;
 use std::time::Instant;
 
@@ -51,6 +51,9 @@ type SetId = u32;
 const UNCONSTRAINED: SetId = SetId::MAX;
 /// CT nodes a WDG 2-agent sub-search may expand before its lower bound is taken instead.
 const WDG_NODE_LIMIT: u64 = 64;
+/// New 3-agent sub-searches one node's heuristic may start. On room-64-64-8 with 200 agents the
+/// root alone holds thousands of candidate triples.
+const TRIPLE_SEARCHES_PER_NODE: u32 = 16;
 /// Joint states a dependency check (two MDDs searched together) may visit before it gives up.
 const DEPENDENCY_STATE_LIMIT: usize = 200_000;
 
@@ -163,6 +166,10 @@ pub(crate) struct Cbs<'a> {
     sets: FxMap<(usize, Vec<Constraint>), SetId>,
     mdds: FxMap<(usize, SetId), Rc<Mdd>>,
     pair_weights: FxMap<(usize, SetId, usize, SetId), Option<u64>>,
+    /// [`Cbs::triple_weight`]'s answers, by the three agents and their sets (agents sorted).
+    triple_weights: FxMap<[(usize, SetId); 3], Option<u64>>,
+    /// The bounds of the conflict graph's large components, by their pairs and triples.
+    covers: heuristic::CoverCache,
     /// [`Cbs::dependent`]'s answers, by the same key as `pair_weights`.
     dependencies: FxMap<(usize, SetId, usize, SetId), Option<bool>>,
     corridor_times: CorridorTimes,
@@ -216,6 +223,8 @@ impl<'a> Cbs<'a> {
             sets: FxMap::default(),
             mdds: FxMap::default(),
             pair_weights: FxMap::default(),
+            triple_weights: FxMap::default(),
+            covers: heuristic::CoverCache::default(),
             dependencies: FxMap::default(),
             corridor_times: CorridorTimes::default(),
             behind: FxMap::default(),
@@ -348,7 +357,7 @@ impl<'a> Cbs<'a> {
             let wanted = if self.optimal() {
                 self.options.heuristic != HighLevelHeuristic::Zero
             } else {
-                id == 0 && self.options.heuristic == HighLevelHeuristic::Wdg
+                id == 0 && self.options.heuristic.weighs_pairs()
             };
             if wanted && !self.nodes[id as usize].h_done {
                 let started = Instant::now();
@@ -840,7 +849,94 @@ impl<'a> Cbs<'a> {
                 edges.push((a, b, weight));
             }
         }
-        Some(heuristic::min_weighted_cover(&edges))
+        let triples = if self.triples_on() {
+            self.triples(&edges, state)
+        } else {
+            Vec::new()
+        };
+        Some(heuristic::min_weighted_cover(
+            &edges,
+            &triples,
+            &mut self.covers,
+        ))
+    }
+
+    /// WDG's triples: optimal mode with more than three agents (a search of three would weigh
+    /// itself).
+    fn triples_on(&self) -> bool {
+        self.options.heuristic == HighLevelHeuristic::WdgTriples
+            && self.optimal()
+            && self.agents.len() > 3
+    }
+
+    /// Triples of agents that pay more together than their pairs' cover says: each agent with
+    /// two of its neighbours in the weighted conflict graph (in a component of at most
+    /// `heuristic::PACKING_LIMIT` agents), weighed by a 3-agent sub-search
+    /// (at most [`TRIPLE_SEARCHES_PER_NODE`] new ones per node; the cache fills across nodes).
+    /// Only those that can raise the cover are kept: a weight above the pairs' exact cover, or
+    /// equal to it on a triangle (whose relaxation is below its exact cover).
+    fn triples(&mut self, edges: &[(usize, usize, u64)], state: &State) -> Vec<heuristic::Triple> {
+        let mut weight_of: FxMap<(usize, usize), u64> = FxMap::default();
+        let mut neighbours: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+        for &(a, b, w) in edges {
+            weight_of.insert((a.min(b), a.max(b)), w);
+            neighbours.entry(a).or_default().push(b);
+            neighbours.entry(b).or_default().push(a);
+        }
+        // Only components the packing bound takes (see `heuristic::PACKING_LIMIT`).
+        let links: Vec<(usize, usize)> = edges.iter().map(|&(a, b, _)| (a, b)).collect();
+        let component_of = heuristic::components(&links);
+        let mut sizes: BTreeMap<usize, usize> = BTreeMap::new();
+        for &c in component_of.values() {
+            *sizes.entry(c).or_default() += 1;
+        }
+        let mut seen = BTreeSet::new();
+        let mut triples = Vec::new();
+        let mut budget = TRIPLE_SEARCHES_PER_NODE;
+        for (&middle, around) in &neighbours {
+            if sizes[&component_of[&middle]] > heuristic::PACKING_LIMIT {
+                continue;
+            }
+            for (i, &x) in around.iter().enumerate() {
+                for &y in &around[i + 1..] {
+                    let mut group = [middle, x, y];
+                    group.sort_unstable();
+                    if !seen.insert(group) {
+                        continue;
+                    }
+                    let [a, b, c] = group;
+                    let pairs: Vec<(usize, usize, u64)> = [(a, b), (a, c), (b, c)]
+                        .into_iter()
+                        .filter_map(|(p, q)| weight_of.get(&(p, q)).map(|&w| (p, q, w)))
+                        .collect();
+                    let cover = heuristic::min_weighted_cover(&pairs, &[], &mut self.covers);
+                    let Some(weight) = self.triple_weight(group, state, &mut budget) else {
+                        continue;
+                    };
+                    if weight > cover || (pairs.len() == 3 && weight == cover) {
+                        triples.push((group, weight));
+                    }
+                }
+            }
+        }
+        triples
+    }
+
+    /// The extra cost the three agents of `group` must pay to avoid each other: remembered, or
+    /// searched when `budget` allows one more search (`None` when it does not).
+    fn triple_weight(&mut self, group: [usize; 3], state: &State, budget: &mut u32) -> Option<u64> {
+        let key = group.map(|g| (g, self.set_of(g, state)));
+        if let Some(&w) = self.triple_weights.get(&key) {
+            return w;
+        }
+        if *budget == 0 {
+            return None;
+        }
+        *budget -= 1;
+        self.stats.wdg_triples += 1;
+        let weight = self.group_weight(&group, state, HighLevelHeuristic::Cg);
+        self.triple_weights.insert(key, weight);
+        weight
     }
 
     /// Whether no optimal paths of `a` and `b` avoid each other (by their MDDs): `Some(true)`
@@ -877,27 +973,44 @@ impl<'a> Cbs<'a> {
             return w;
         }
         self.stats.wdg_subproblems += 1;
+        let weight = self.group_weight(&[a, b], state, HighLevelHeuristic::Zero);
+        self.pair_weights.insert(key, weight);
+        weight
+    }
+
+    /// The extra cost the agents of `group` must pay together over their own paths, by a CBS of
+    /// only them under their constraints, halted after [`WDG_NODE_LIMIT`] CT nodes (then its
+    /// lower bound). `None`: the sub-search failed.
+    fn group_weight(
+        &mut self,
+        group: &[usize],
+        state: &State,
+        heuristic: HighLevelHeuristic,
+    ) -> Option<u64> {
         let options = Options {
             suboptimality: None,
             halt: super::Halt {
                 deadline: self.options.halt.deadline,
                 max_expansions: Some(WDG_NODE_LIMIT),
             },
-            heuristic: HighLevelHeuristic::Zero,
+            heuristic,
             ..self.options.clone()
         };
-        let agents = vec![self.agents[a], self.agents[b]];
-        let base = vec![state.constraints[a].clone(), state.constraints[b].clone()];
+        let agents = group.iter().map(|&g| self.agents[g]).collect();
+        let base = group
+            .iter()
+            .map(|&g| state.constraints[g].clone())
+            .collect();
         let mut sub = Cbs::new(self.instance, &options, agents, base);
-        // Optimal mode: the node's paths are optimal under these constraints, so the pair search
-        // starts from them and their MDDs instead of planning both again.
+        // Optimal mode: the node's paths are optimal under these constraints, so the sub-search
+        // starts from them and their MDDs instead of planning them again.
         if self.optimal() {
-            let paths = vec![Rc::clone(&state.paths[a]), Rc::clone(&state.paths[b])];
-            let mdds = vec![self.mdd(a, state), self.mdd(b, state)];
+            let paths = group.iter().map(|&g| Rc::clone(&state.paths[g])).collect();
+            let mdds = group.iter().map(|&g| self.mdd(g, state)).collect();
             sub = sub.starting_from(paths, mdds);
         }
         // The agents' own bounds: in focal mode their paths may cost more than that.
-        let separate = state.lbs[a] + state.lbs[b];
+        let separate: u64 = group.iter().map(|&g| state.lbs[g]).sum();
         let weight = match sub.run() {
             Ok(outcome) => Some(
                 outcome
@@ -914,7 +1027,6 @@ impl<'a> Cbs<'a> {
         };
         self.stats.low_level_expansions += sub.stats.low_level_expansions;
         self.stats.low_level_calls += sub.stats.low_level_calls;
-        self.pair_weights.insert(key, weight);
         weight
     }
 
