@@ -92,11 +92,12 @@ pub(crate) struct CoverCache {
 /// hundred agents took 70 % of the run).
 pub(crate) const PACKING_LIMIT: usize = 48;
 
-fn component_size(edges: &[(usize, usize, u64)]) -> usize {
+/// The agents of `edges`, sorted, each once.
+fn vertices_of(edges: &[(usize, usize, u64)]) -> Vec<usize> {
     let mut vertices: Vec<usize> = edges.iter().flat_map(|&(a, b, _)| [a, b]).collect();
     vertices.sort_unstable();
     vertices.dedup();
-    vertices.len()
+    vertices
 }
 
 /// Components a [`CoverCache`] remembers before it starts afresh (a few MiB).
@@ -117,7 +118,7 @@ impl CoverCache {
         }
         let (edges, triples) = &key;
         let pairs = cover_component(edges);
-        let bound = if triples.is_empty() || component_size(edges) > PACKING_LIMIT {
+        let bound = if triples.is_empty() || vertices_of(edges).len() > PACKING_LIMIT {
             pairs
         } else {
             pairs.max(packing_bound(edges, triples))
@@ -137,9 +138,7 @@ fn cover_component(edges: &[(usize, usize, u64)]) -> u64 {
     if edges.is_empty() {
         return 0;
     }
-    let mut vertices: Vec<usize> = edges.iter().flat_map(|&(a, b, _)| [a, b]).collect();
-    vertices.sort_unstable();
-    vertices.dedup();
+    let vertices = vertices_of(edges);
     let index = |v: usize| vertices.binary_search(&v).unwrap_or(0);
     let n = vertices.len();
     let mut weight = vec![vec![0u64; n]; n];
