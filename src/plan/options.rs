@@ -140,9 +140,12 @@ pub struct Options {
     /// prove it optimal (LNS only ever lowers the sum of costs, so `SOC ≤ w × LB` still holds).
     /// 0: the plan as CBS found it. Ignored with base constraints, as `incumbent_after` is.
     pub polish_iterations: u64,
-    /// Bytes the constraint tree and its MDD cache may hold (estimated) before the search halts
-    /// with [`crate::plan::PlanError::Halted`], so a long search fails cleanly instead of
-    /// exhausting the machine's memory. Default [`DEFAULT_MEMORY_LIMIT`].
+    /// Bytes the constraint tree and its caches (MDDs, constraint sets, WDG pair and triple
+    /// weights, dependencies) may hold (estimated) before the search halts with
+    /// [`crate::plan::PlanError::Halted`], so a long search fails cleanly instead of exhausting
+    /// the machine's memory. Default [`DEFAULT_MEMORY_LIMIT`]. Not counted: the distance tables
+    /// (one per goal, made before the search), the low level's per-thread scratch (at most
+    /// 128 MiB, kept between searches) and the conflict graph's cover cache (4 096 components).
     pub memory_limit: usize,
 }
 

@@ -181,8 +181,9 @@ pub(crate) struct Cbs<'a> {
     next_incumbent_at: u64,
     /// `stats.low_level_expansions` when CBS last asked for an incumbent.
     work_at_incumbent: u64,
-    /// Bytes held by the CT nodes and the MDD cache, estimated as they are stored; the search
-    /// halts past `options.memory_limit` instead of exhausting the machine.
+    /// Bytes held by the CT nodes and the caches (MDDs, constraint sets, pair and triple
+    /// weights, dependencies), estimated as they are stored; the search halts past
+    /// `options.memory_limit` instead of exhausting the machine.
     memory: usize,
     /// Paths the root takes instead of planning (a WDG pair search starts from the node's).
     root_paths: Option<Vec<Rc<Path>>>,
@@ -687,8 +688,8 @@ impl<'a> Cbs<'a> {
             state.paths[local].cost,
         ));
         self.stats.mdds_built += 1;
-        self.memory += mdd.bytes();
         self.mdds.insert(key, Rc::clone(&mdd));
+        self.memory += mdd.bytes() + entry_bytes(&self.mdds);
         mdd
     }
 
@@ -936,6 +937,7 @@ impl<'a> Cbs<'a> {
         self.stats.wdg_triples += 1;
         let weight = self.group_weight(&group, state, HighLevelHeuristic::Cg);
         self.triple_weights.insert(key, weight);
+        self.memory += entry_bytes(&self.triple_weights);
         weight
     }
 
@@ -963,6 +965,7 @@ impl<'a> Cbs<'a> {
         let grid = self.instance.grid();
         let d = Mdd::compatible(&mdd_a, &mdd_b, grid, DEPENDENCY_STATE_LIMIT).map(|c| !c);
         self.dependencies.insert(key, d);
+        self.memory += entry_bytes(&self.dependencies);
         d
     }
 
@@ -975,6 +978,7 @@ impl<'a> Cbs<'a> {
         self.stats.wdg_subproblems += 1;
         let weight = self.group_weight(&[a, b], state, HighLevelHeuristic::Zero);
         self.pair_weights.insert(key, weight);
+        self.memory += entry_bytes(&self.pair_weights);
         weight
     }
 
@@ -1224,6 +1228,12 @@ impl<'a> Cbs<'a> {
             known,
         })
     }
+}
+
+/// Bytes one more entry of `map` holds, for the memory estimate: the entry, its control byte,
+/// and the share of the free slots a hash table keeps (up to one in eight).
+fn entry_bytes<K, V>(_map: &FxMap<K, V>) -> usize {
+    (size_of::<(K, V)>() + 1) * 8 / 7
 }
 
 fn tally(n_agents: usize) -> ConflictTally {
