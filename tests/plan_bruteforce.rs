@@ -391,6 +391,16 @@ enum Budget {
     MayHalt,
 }
 
+/// Focal search must solve every case with a loose `w`; with a tight one it may run out of CT
+/// nodes (then its bound is checked).
+fn focal_budget(w: f64) -> Budget {
+    if w >= 1.5 {
+        Budget::MustSolve
+    } else {
+        Budget::MayHalt
+    }
+}
+
 fn check(case: &Case, options: &Options, w: f64, budget: Budget) -> Result<(), TestCaseError> {
     let Some(instance) = instance(case) else {
         return Ok(());
@@ -476,14 +486,12 @@ proptest! {
         check(&case, &options, 1.0, Budget::MayHalt)?;
     }
 
+    // A tight `w` also checks the plans found in nodes taken from the open list while the
+    // focal list is empty (a bypass once let them cost more than `w` × the bound). It may
+    // spend the budget on weighted cases, where the bound rises a unit at a time.
     #[test]
-    fn focal_search_stays_within_its_bound(case in case()) {
-        check(
-            &case,
-            &Options::default().with_suboptimality(1.5),
-            1.5,
-            Budget::MustSolve,
-        )?;
+    fn focal_search_stays_within_its_bound(case in case(), w in prop_oneof![Just(1.05), Just(1.5)]) {
+        check(&case, &Options::default().with_suboptimality(w), w, focal_budget(w))?;
     }
 
     // The incumbent taken before the first expansion: CBS may only return it once its lower
@@ -496,9 +504,12 @@ proptest! {
     }
 
     #[test]
-    fn an_incumbent_from_the_start_keeps_focal_search_within_its_bound(case in case()) {
+    fn an_incumbent_from_the_start_keeps_focal_search_within_its_bound(
+        case in case(),
+        w in prop_oneof![Just(1.05), Just(1.5)],
+    ) {
         let options = Options { incumbent_after: Some(0), ..Options::default() };
-        check(&case, &options.with_suboptimality(1.5), 1.5, Budget::MustSolve)?;
+        check(&case, &options.with_suboptimality(w), w, focal_budget(w))?;
     }
 }
 

@@ -488,7 +488,8 @@ impl<'a> Cbs<'a> {
                 self.open.remove(&(self.nodes[id as usize].f(), n, id));
                 Some(id)
             }
-            // Every open node meets its bound; this only guards against rounding.
+            // No open node is within the bound: expand the least `f`, which raises the bound
+            // (its cost is within `w` of its own `f` too, see `Cbs::expand`'s bypass).
             None => self.open.pop_first().map(|(_, _, id)| id),
         }
     }
@@ -1096,15 +1097,19 @@ impl<'a> Cbs<'a> {
             let Some(child) = self.child(id, state, &cat, added) else {
                 continue;
             };
-            let bypass_ok = match self.options.suboptimality {
-                None => child.cost == parent_cost,
-                Some(w) => child.cost as f64 <= w * self.focal_lb as f64,
-            };
-            if self.options.bypass
-                && bypass_ok
-                && child.conflicts.len() < parent_conflicts
-                && child.paths.len() == 1
-            {
+            // Focal mode: every path costs at most `w` × its agent's bound, so every node (a
+            // conflict-free one taken at the least `f` too) costs at most `w` × its own bound.
+            // The adopted path keeps the parent's bound for its agent, so it must meet that.
+            let bypass_ok = child.paths.len() == 1
+                && match self.options.suboptimality {
+                    None => child.cost == parent_cost,
+                    Some(w) => {
+                        let (agent, path, _) = &child.paths[0];
+                        child.cost as f64 <= w * self.focal_lb as f64
+                            && path.cost as f64 <= w * state.lbs[*agent] as f64
+                    }
+                };
+            if self.options.bypass && bypass_ok && child.conflicts.len() < parent_conflicts {
                 // Bypass: the child's path also meets the parent's constraints; adopt it and
                 // look at the parent again instead of splitting.
                 let (agent, path, _) = child.paths[0].clone();
