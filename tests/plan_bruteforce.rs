@@ -511,6 +511,22 @@ proptest! {
         let options = Options { incumbent_after: Some(0), ..Options::default() };
         check(&case, &options.with_suboptimality(w), w, focal_budget(w))?;
     }
+
+    // The bound search called at every focal expansion (chunks of 1 state): its bound proves
+    // the incumbent or widens the focal list, and a plan it finishes with is optimal. A tight
+    // `w` makes the proof the bound search's more often.
+    #[test]
+    fn a_bound_search_beside_focal_search_keeps_it_within_its_bound(
+        case in case(),
+        w in prop_oneof![Just(1.05), Just(1.5)],
+    ) {
+        let options = Options {
+            incumbent_after: Some(0),
+            bound_search: Some(1),
+            ..Options::default()
+        };
+        check(&case, &options.with_suboptimality(w), w, focal_budget(w))?;
+    }
 }
 
 proptest! {

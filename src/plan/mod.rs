@@ -105,6 +105,32 @@ pub fn initial_paths(instance: &Instance, how: InitialPaths) -> Vec<(Vec<Cell>, 
         .collect()
 }
 
+/// Focal mode's [`cbs::BoundSource`]: runs `bound`, an optimal search of the same agents, for
+/// the low-level work asked, and keeps its CT nodes expanded and seconds in `stats`.
+fn bound_source<'a>(
+    mut bound: cbs::Cbs<'a>,
+    stats: &'a std::cell::Cell<(u64, f64)>,
+) -> cbs::BoundSource<'a> {
+    Box::new(move |work: u64| {
+        let started = Instant::now();
+        let before = bound.stats.low_level_expansions;
+        let shown = match bound.advance(work) {
+            Ok(Some(outcome)) => (cbs::Bound::Optimal(outcome), 0),
+            Ok(None) => {
+                let used = bound.stats.low_level_expansions - before;
+                (cbs::Bound::AtLeast(bound.lower_bound()), used)
+            }
+            // A halt (deadline, memory) ends the raising, not focal search; claiming the whole
+            // share keeps the later calls as rare as before.
+            Err(PlanError::Halted { .. }) => (cbs::Bound::AtLeast(bound.lower_bound()), work),
+            Err(e) => return Err(e),
+        };
+        let seconds = stats.get().1 + started.elapsed().as_secs_f64();
+        stats.set((bound.stats.nodes_expanded, seconds));
+        Ok(shown)
+    })
+}
+
 /// [`solve`] with `base[i]` binding agent `i` in every CT node (e.g. a delayed machine that may
 /// not leave its cell for a few steps, see [`replan`]).
 pub(crate) fn solve_constrained(
@@ -115,13 +141,40 @@ pub(crate) fn solve_constrained(
     let started = Instant::now();
     let agents: Vec<usize> = (0..instance.n_agents()).collect();
     let unconstrained = base.iter().all(Vec::is_empty);
-    let mut search = cbs::Cbs::new(instance, options, agents, base);
+    // Focal mode: an optimal search beside it may prove an incumbent within `w` sooner than
+    // focal search's own bound does. The two share the memory limit.
+    let focal = options.suboptimality.is_some()
+        && options.bound_search.is_some()
+        && options.incumbent_after.is_some()
+        && unconstrained;
+    let shared = focal.then(|| Options {
+        memory_limit: options.memory_limit / 2,
+        ..options.clone()
+    });
+    let bound_options = shared.as_ref().map(|o| Options {
+        suboptimality: None,
+        incumbent_after: None,
+        halt: Halt {
+            deadline: o.halt.deadline,
+            max_expansions: None,
+        },
+        ..o.clone()
+    });
+    let bound_stats = std::cell::Cell::new((0, 0.0));
+    let search_options = shared.as_ref().unwrap_or(options);
+    let mut search = cbs::Cbs::new(instance, search_options, agents.clone(), base.clone());
     if unconstrained {
         let mut anytime = realtime::Anytime::new(instance);
         let source = Box::new(move |halt: &Halt, work: Option<u64>| anytime.round(halt, work));
         search = search.with_incumbent_source(source);
     }
-    let outcome = search.run().map_err(|e| match e {
+    if let Some(bound_options) = &bound_options {
+        let bound = cbs::Cbs::new(instance, bound_options, agents, base);
+        search = search.with_bound_source(bound_source(bound, &bound_stats));
+    }
+    let outcome = search.run();
+    (search.stats.bound_nodes, search.stats.bound_s) = bound_stats.get();
+    let outcome = outcome.map_err(|e| match e {
         PlanError::Halted {
             reason,
             lower_bound,

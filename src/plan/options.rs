@@ -136,6 +136,13 @@ pub struct Options {
     /// (within `w` with `suboptimality`): the returned plan is then the incumbent. `None`: CBS
     /// alone. Ignored when agents carry base constraints the anytime planner cannot honour.
     pub incumbent_after: Option<u64>,
+    /// Focal mode, `Some(n)`: once an incumbent waits for its proof (`SOC ≤ w × LB`), an
+    /// optimal search of the same agents runs beside focal search, given as much low-level work
+    /// as focal search does since then, in chunks of at least `n` states. Its lower bound,
+    /// when higher than focal search's own (the least `f`, with the heuristic computed at the
+    /// root only), proves the incumbent sooner and widens the focal list. `None`: focal search
+    /// alone. Ignored in optimal mode, and wherever `incumbent_after` is.
+    pub bound_search: Option<u64>,
     /// Focal mode: LNS iterations that improve the plan CBS returns when its bound does not
     /// prove it optimal (LNS only ever lowers the sum of costs, so `SOC ≤ w × LB` still holds).
     /// 0: the plan as CBS found it. Ignored with base constraints, as `incumbent_after` is.
@@ -168,6 +175,7 @@ impl Default for Options {
             dependency_splitting: true,
             initial_paths: InitialPaths::Table,
             incumbent_after: Some(DEFAULT_INCUMBENT_AFTER),
+            bound_search: Some(DEFAULT_BOUND_SEARCH_CHUNK),
             polish_iterations: DEFAULT_POLISH_ITERATIONS,
             memory_limit: DEFAULT_MEMORY_LIMIT,
         }
@@ -176,6 +184,10 @@ impl Default for Options {
 
 /// The default [`Options::polish_iterations`].
 pub const DEFAULT_POLISH_ITERATIONS: u64 = 300;
+
+/// The default [`Options::bound_search`] chunk, in low-level states: a few milliseconds, so
+/// the calls stay few and the shares even.
+pub const DEFAULT_BOUND_SEARCH_CHUNK: u64 = 20_000;
 
 /// The default [`Options::incumbent_after`]: searches that finish within this many CT nodes
 /// (most of the benchmark's small instances, the paper's 50 machines) never pay for an
@@ -198,6 +210,7 @@ impl Options {
             dependency_splitting: false,
             initial_paths: InitialPaths::Table,
             incumbent_after: None,
+            bound_search: None,
             polish_iterations: 0,
             memory_limit: DEFAULT_MEMORY_LIMIT,
         }

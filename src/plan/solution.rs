@@ -127,6 +127,11 @@ pub struct Stats {
     pub incumbent_s: f64,
     /// Seconds improving the returned plan by LNS ([`crate::plan::Options::polish_iterations`]).
     pub polish_s: f64,
+    /// Focal mode: CT nodes expanded by the optimal search that raises the lower bound while
+    /// an incumbent waits for its proof (not counted in `nodes_expanded`).
+    pub bound_nodes: u64,
+    /// Seconds in that search.
+    pub bound_s: f64,
     /// Seconds in total.
     pub total_s: f64,
 }

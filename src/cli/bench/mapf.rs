@@ -52,6 +52,10 @@ pub struct MapfArgs {
     /// Turn the incumbent (an anytime plan CBS asks for after 64 CT nodes) off.
     #[arg(long)]
     pub no_incumbent: bool,
+    /// Focal mode: turn off the optimal search that raises the lower bound beside focal search
+    /// while an incumbent waits for its proof.
+    #[arg(long)]
+    pub no_bound_search: bool,
     /// LNS iterations that improve a focal plan CBS does not prove optimal (0: none).
     #[arg(long, value_name = "N")]
     pub polish: Option<u64>,
@@ -119,6 +123,9 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.dependency_splitting &= !args.no_dependency;
     if args.no_incumbent {
         base.incumbent_after = None;
+    }
+    if args.no_bound_search {
+        base.bound_search = None;
     }
     if let Some(n) = args.polish {
         base.polish_iterations = n;

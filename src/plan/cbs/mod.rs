@@ -136,6 +136,19 @@ struct State {
 pub(crate) type IncumbentSource<'a> =
     Box<dyn FnMut(&super::Halt, Option<u64>) -> Result<Option<Vec<Path>>, PlanError> + 'a>;
 
+/// Where focal search gets a stronger lower bound while an incumbent waits for its proof
+/// (`SOC ≤ w × LB`): each call runs an optimal search of the same agents for about the given
+/// low-level work and returns what it has shown, and the work it took.
+pub(crate) type BoundSource<'a> = Box<dyn FnMut(u64) -> Result<(Bound, u64), PlanError> + 'a>;
+
+/// What a [`BoundSource`] call has shown.
+pub(crate) enum Bound {
+    /// The optimal sum of costs is at least this.
+    AtLeast(u64),
+    /// The search finished: an optimal plan.
+    Optimal(Outcome),
+}
+
 /// A complete plan found outside the search, and its sum of costs: an upper bound.
 struct Incumbent {
     paths: Vec<Rc<Path>>,
@@ -181,6 +194,15 @@ pub(crate) struct Cbs<'a> {
     next_incumbent_at: u64,
     /// `stats.low_level_expansions` when CBS last asked for an incumbent.
     work_at_incumbent: u64,
+    /// Focal mode: the optimal search that raises the lower bound, once an incumbent exists.
+    bound_source: Option<BoundSource<'a>>,
+    /// The best bound it has shown (0 before).
+    outside_bound: u64,
+    /// Low-level states it has used, and this search's own count when the incumbent came.
+    bound_work: u64,
+    work_at_first_incumbent: Option<u64>,
+    /// [`Cbs::advance`]: the low-level count at which the search pauses.
+    pause_at_work: Option<u64>,
     /// Bytes held by the CT nodes and the caches (MDDs, constraint sets, pair and triple
     /// weights, dependencies), estimated as they are stored; the search halts past
     /// `options.memory_limit` instead of exhausting the machine.
@@ -233,6 +255,11 @@ impl<'a> Cbs<'a> {
             incumbent_source: None,
             next_incumbent_at: 0,
             work_at_incumbent: 0,
+            bound_source: None,
+            outside_bound: 0,
+            bound_work: 0,
+            work_at_first_incumbent: None,
+            pause_at_work: None,
             root_paths: None,
             memory: 0,
             stats,
@@ -256,6 +283,38 @@ impl<'a> Cbs<'a> {
             self.next_incumbent_at = after;
         }
         self
+    }
+
+    /// Focal mode: the search with `source` to raise its lower bound (see [`BoundSource`]).
+    pub(crate) fn with_bound_source(mut self, source: BoundSource<'a>) -> Cbs<'a> {
+        if !self.optimal() {
+            self.bound_source = Some(source);
+        }
+        self
+    }
+
+    /// Runs the search (first its root) until its low level has expanded about `work` more
+    /// states: `Some` with the outcome if it ends, `None` if it pauses; then
+    /// [`Cbs::lower_bound`] is what it has shown. A later call goes on where it paused.
+    ///
+    /// # Errors
+    /// As [`Cbs::run`].
+    pub(crate) fn advance(&mut self, work: u64) -> Result<Option<Outcome>, PlanError> {
+        let pause = self.stats.low_level_expansions.saturating_add(work);
+        self.pause_at_work = Some(pause);
+        let result = if self.nodes.is_empty() {
+            self.run()
+        } else {
+            self.search()
+        };
+        self.pause_at_work = None;
+        match result {
+            Err(PlanError::Halted {
+                reason: HaltReason::Expansions,
+                ..
+            }) if self.stats.low_level_expansions >= pause => Ok(None),
+            other => other.map(Some),
+        }
     }
 
     fn goal(&self, local: usize) -> super::CellId {
@@ -295,6 +354,10 @@ impl<'a> Cbs<'a> {
             } else {
                 self.options.halt.reached(self.stats.nodes_expanded)
             };
+            let paused = self
+                .pause_at_work
+                .is_some_and(|w| self.stats.low_level_expansions >= w);
+            let reason = reason.or(paused.then_some(HaltReason::Expansions));
             if let Some(reason) = reason {
                 return Err(PlanError::Halted {
                     reason,
@@ -309,6 +372,9 @@ impl<'a> Cbs<'a> {
             {
                 self.next_incumbent_at = 2 * self.next_incumbent_at.max(1);
                 self.take_incumbent()?;
+            }
+            if let Some(optimal) = self.raise_bound()? {
+                return Ok(optimal);
             }
             if let Some(incumbent) = &self.incumbent
                 && self.proves(incumbent.soc)
@@ -331,6 +397,7 @@ impl<'a> Cbs<'a> {
                         .first()
                         .map_or(node.f(), |&(f, _, _)| f.min(node.f()))
                         .min(self.incumbent.as_ref().map_or(u64::MAX, |i| i.soc))
+                        .max(self.outside_bound)
                 };
                 // Focal mode: the incumbent, when cheaper, is within the bound as well.
                 if let Some(incumbent) = &self.incumbent
@@ -404,11 +471,40 @@ impl<'a> Cbs<'a> {
     }
 
     /// The least `f` of the open nodes; the nodes pruned by the incumbent are bounded by its cost.
-    fn lower_bound(&self) -> u64 {
+    /// Focal mode: the bound source's bound when higher.
+    pub(crate) fn lower_bound(&self) -> u64 {
         let open = self.open.first().map(|&(f, _, _)| f);
-        match (open, self.incumbent.as_ref().map(|i| i.soc)) {
+        let own = match (open, self.incumbent.as_ref().map(|i| i.soc)) {
             (Some(f), Some(soc)) => f.min(soc),
             (open, soc) => open.or(soc).unwrap_or(0),
+        };
+        own.max(self.outside_bound)
+    }
+
+    /// Focal mode with an incumbent not yet proven: gives the bound source as much low-level
+    /// work as this search has done since the incumbent came (in chunks). `Some`: the source
+    /// finished with an optimal plan.
+    fn raise_bound(&mut self) -> Result<Option<Outcome>, PlanError> {
+        if self.incumbent.as_ref().is_none_or(|i| self.proves(i.soc)) {
+            return Ok(None);
+        }
+        let Some(source) = &mut self.bound_source else {
+            return Ok(None);
+        };
+        let own = self.stats.low_level_expansions;
+        let since = own - *self.work_at_first_incumbent.get_or_insert(own);
+        let owed = since.saturating_sub(self.bound_work);
+        if owed < self.options.bound_search.unwrap_or(u64::MAX) {
+            return Ok(None);
+        }
+        let (bound, work) = source(owed)?;
+        self.bound_work += work.max(1);
+        match bound {
+            Bound::AtLeast(b) => {
+                self.outside_bound = self.outside_bound.max(b);
+                Ok(None)
+            }
+            Bound::Optimal(outcome) => Ok(Some(outcome)),
         }
     }
 
@@ -468,8 +564,10 @@ impl<'a> Cbs<'a> {
         let Some(w) = self.options.suboptimality else {
             return self.open.pop_first().map(|(_, _, id)| id);
         };
-        // Keep the focal list equal to the open nodes with cost ≤ w × the least f.
+        // Keep the focal list equal to the open nodes with cost ≤ w × the lower bound: the
+        // least f, or the bound source's when higher.
         let &(min_f, _, _) = self.open.first()?;
+        let min_f = min_f.max(self.outside_bound);
         if min_f > self.focal_lb {
             let (old, new) = (w * self.focal_lb as f64, w * min_f as f64);
             for &(f, n, id) in &self.open {
@@ -1295,5 +1393,39 @@ mod tests {
         assert_ne!(cbs.set_id(1, &[x, y]), both, "another agent, another set");
         assert_eq!(cbs.set_id(0, &[]), UNCONSTRAINED);
         assert_eq!(cbs.sets.len(), 3);
+    }
+
+    #[test]
+    fn a_paused_search_goes_on_to_the_plan_it_finds_in_one_run() {
+        // Four agents crossing the centre of a 3 × 3 room: several CT nodes.
+        let grid = Grid::from_ascii("...\n...\n...").unwrap();
+        let agents = vec![
+            Agent::new("w", Cell::new(0, 1), Cell::new(2, 1)),
+            Agent::new("e", Cell::new(2, 1), Cell::new(0, 1)),
+            Agent::new("n", Cell::new(1, 0), Cell::new(1, 2)),
+            Agent::new("s", Cell::new(1, 2), Cell::new(1, 0)),
+        ];
+        let instance = Instance::new(grid, agents).unwrap();
+        let options = Options::default();
+        let all = vec![0, 1, 2, 3];
+        let soc = |o: &Outcome| o.paths.iter().map(|p| p.cost).sum::<u64>();
+        let mut whole = Cbs::new(&instance, &options, all.clone(), vec![Vec::new(); 4]);
+        let expected = soc(&whole.run().unwrap());
+        let mut paused = Cbs::new(&instance, &options, all, vec![Vec::new(); 4]);
+        let (mut pauses, mut bound) = (0, 0);
+        let outcome = loop {
+            match paused.advance(1).unwrap() {
+                Some(outcome) => break outcome,
+                None => {
+                    pauses += 1;
+                    assert!(paused.lower_bound() >= bound, "the bound never falls");
+                    bound = paused.lower_bound();
+                }
+            }
+        };
+        assert!(pauses > 0, "a budget of one state pauses the search");
+        assert_eq!(soc(&outcome), expected);
+        assert!(bound <= expected);
+        assert_eq!(paused.stats.nodes_expanded, whole.stats.nodes_expanded);
     }
 }
