@@ -161,15 +161,17 @@ pub(crate) fn solve_constrained(
         ..o.clone()
     });
     let bound_stats = std::cell::Cell::new((0, 0.0));
+    let bound = bound_options
+        .as_ref()
+        .map(|o| cbs::Cbs::new(instance, o, agents.clone(), base.clone()));
     let search_options = shared.as_ref().unwrap_or(options);
-    let mut search = cbs::Cbs::new(instance, search_options, agents.clone(), base.clone());
+    let mut search = cbs::Cbs::new(instance, search_options, agents, base);
     if unconstrained {
         let mut anytime = realtime::Anytime::new(instance);
         let source = Box::new(move |halt: &Halt, work: Option<u64>| anytime.round(halt, work));
         search = search.with_incumbent_source(source);
     }
-    if let Some(bound_options) = &bound_options {
-        let bound = cbs::Cbs::new(instance, bound_options, agents, base);
+    if let Some(bound) = bound {
         search = search.with_bound_source(bound_source(bound, &bound_stats));
     }
     let outcome = search.run();

@@ -485,7 +485,9 @@ impl<'a> Cbs<'a> {
     /// work as this search has done since the incumbent came (in chunks). `Some`: the source
     /// finished with an optimal plan.
     fn raise_bound(&mut self) -> Result<Option<Outcome>, PlanError> {
-        if self.incumbent.as_ref().is_none_or(|i| self.proves(i.soc)) {
+        // Checked first: optimal mode, which has no source, pays nothing more per node.
+        if self.bound_source.is_none() || self.incumbent.as_ref().is_none_or(|i| self.proves(i.soc))
+        {
             return Ok(None);
         }
         let Some(source) = &mut self.bound_source else {
