@@ -696,6 +696,41 @@ fn rectangles_start_at_the_doors_of_a_room() {
 }
 
 #[test]
+fn rectangles_start_at_a_wall_the_agent_behind_cannot_cross() {
+    // The first agent enters the room through a west-facing door at (4, 2), t = 4, and goes
+    // south. The second starts at (1, 1), behind it both ways: without the wall along row 1 it
+    // could pass east of the first one, and no rectangle would hold. With the wall it must come
+    // down west of column 4 and cross that column at the very time the first is there.
+    let room = "\
+        ....@@@@@
+        ....@@@@@
+        .........
+        .....@@@@
+        .........
+        .........";
+    let agents = [((8, 2), (4, 5)), ((1, 1), (8, 4))];
+    let stats = solve_hand_made(room, &agents, &symmetry_options(2));
+    assert!(stats.rectangle_splits > 0, "{stats:?}");
+    // Mirrored along the diagonal, the wall closes the west side instead.
+    let transposed = transpose(room);
+    let flipped: Vec<Task> = agents
+        .iter()
+        .map(|&((sx, sy), (gx, gy))| ((sy, sx), (gy, gx)))
+        .collect();
+    let stats = solve_hand_made(&transposed, &flipped, &symmetry_options(2));
+    assert!(stats.rectangle_splits > 0, "{stats:?}");
+}
+
+/// `map` with rows and columns swapped.
+fn transpose(map: &str) -> String {
+    let rows: Vec<Vec<char>> = map.lines().map(|l| l.trim().chars().collect()).collect();
+    (0..rows[0].len())
+        .map(|x| rows.iter().map(|r| r[x]).collect::<String>())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
 fn corridor_reasoning_fires_in_a_corridor() {
     // Two agents cross a five-cell corridor in opposite directions: one must let the other
     // through, which plain CBS learns one vertex constraint at a time.

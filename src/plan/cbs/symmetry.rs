@@ -21,6 +21,9 @@
 //!   singleton `(e, t_e)` on its path from which it went straight to `v`. Its barrier then keeps
 //!   only the MDD's states: a path in such a state at `τ(c)`, continued by an optimal path, is
 //!   optimal (uniform costs), so it passed the singleton and went monotonically from `e` to `c`.
+//!   An entry behind the other's in both directions still makes a rectangle, cornered at the
+//!   other's entry, where a wall closes the side the agent behind could otherwise cross by
+//!   ([`Wall`]).
 //! - **Dependency** (not a symmetry, but split the same way): two agents whose MDDs hold no
 //!   conflict-free pair of paths each arrive later in one child (see [`Split::dependency`]).
 //! - **Corridor** (after Li et al. 2020): a conflict in a chain of cells with exactly two free
@@ -132,6 +135,18 @@ pub(crate) fn rectangle(
     })
 }
 
+/// The side of a rectangle that walls close, when one agent's entry is behind the other's in
+/// both directions (west and north of it, heading south-east). The rectangle's corner is then
+/// the ahead agent's entry, and the agent behind must cross the rectangle by the side left open:
+/// with a [`Wall::North`] (blocked cells along the outside of the north side, past the corner) it
+/// can only come in from the west, so it is the horizontal agent; with a [`Wall::West`], the
+/// vertical one. Coming in at the corner itself meets the ahead agent there at its entry time.
+#[derive(Clone, Copy)]
+enum Wall {
+    North,
+    West,
+}
+
 /// The column and row of `id`, signed (rectangles mirror them).
 fn coordinates(grid: &Grid, id: CellId) -> (i64, i64) {
     let cell = grid.cell(id);
@@ -180,20 +195,41 @@ fn rectangle_from(
         ))
     };
     let s = [norm(entry_cells[0]), norm(entry_cells[1])];
+    let open = |x: i64, y: i64| back(x, y).is_some_and(|cell| grid.cost(cell).is_some());
     // The horizontal agent enters west of (or level with) the other and south of (or level
-    // with) it; an entry north-west of the other's leaves no rectangle both cross.
-    let (h, w) = if s[0].0 <= s[1].0 && s[0].1 >= s[1].1 {
-        (0, 1)
+    // with) it. An entry behind the other's in both directions leaves a rectangle only where
+    // walls close a side of it: see `Wall`.
+    let (h, w, wall) = if s[0].0 <= s[1].0 && s[0].1 >= s[1].1 {
+        (0, 1, None)
     } else if s[1].0 <= s[0].0 && s[1].1 >= s[0].1 {
-        (1, 0)
+        (1, 0, None)
     } else {
-        return None;
+        let (back_agent, ahead) = if s[0].0 < s[1].0 { (0, 1) } else { (1, 0) };
+        let q = s[ahead];
+        // The ahead agent crosses from its entry, the rectangle's corner: down if it goes
+        // straight on that way, else across.
+        let down = paths[ahead]
+            .cells
+            .get(entries[ahead] as usize + 1)
+            .is_some_and(|&next| norm(next) == (q.0, q.1 + 1));
+        // Only a wall right beside the corner: an open cell there leaves a strip one cell wide.
+        if down && !open(q.0 + 1, q.1 - 1) {
+            (back_agent, ahead, Some(Wall::North))
+        } else if !down && !open(q.0 - 1, q.1 + 1) {
+            (ahead, back_agent, Some(Wall::West))
+        } else {
+            return None;
+        }
     };
     let (sh, sw) = (s[h], s[w]);
     if sh == sw {
         return None;
     }
-    let rs = (sw.0, sh.1);
+    let rs = match wall {
+        None => (sw.0, sh.1),
+        Some(Wall::North) => sw,
+        Some(Wall::West) => sh,
+    };
     // Each path's monotone stretch from its entry on.
     let stretch = |i: usize| -> Vec<(i64, i64)> {
         let cells = &paths[i].cells;
@@ -216,6 +252,24 @@ fn rectangle_from(
     let row_at = |x: i64| ph.iter().find(|p| p.0 == x).map(|p| p.1);
     let col_at = |y: i64| pw.iter().find(|p| p.1 == y).map(|p| p.0);
     let (mut gx, mut gy) = (end_h.0, end_w.1);
+    // How far the wall runs along the side it closes, from the corner on.
+    match wall {
+        None => {}
+        Some(Wall::North) => {
+            let mut x = rs.0;
+            while x < gx && !open(x + 1, rs.1 - 1) {
+                x += 1;
+            }
+            gx = x;
+        }
+        Some(Wall::West) => {
+            let mut y = rs.1;
+            while y < gy && !open(rs.0 - 1, y + 1) {
+                y += 1;
+            }
+            gy = y;
+        }
+    }
     loop {
         let ok_h = row_at(gx).is_some_and(|r| r <= gy);
         let ok_w = col_at(gy).is_some_and(|c| c <= gx);
