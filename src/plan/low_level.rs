@@ -49,7 +49,8 @@ impl Path {
 /// The low level asks it about every successor it generates, so it is laid out for lookups by
 /// cell: each cell's visits `(t, previous cell)` sit together in one flat vector (CSR), sorted by
 /// time, which answers both the vertex count at `(cell, t)` and the swap count of `from → to` at
-/// `t` by scanning the few visits of one cell, with no hashing.
+/// `t` by scanning the few visits of one cell, with no hashing. CBS keeps one table and
+/// [`Cat::follow`]s the nodes it expands, correcting lookups for a few changed paths.
 #[derive(Default)]
 pub(crate) struct Cat {
     /// `visits[start[c] .. start[c + 1]]` are the visits to cell `c`; empty when no path is known.
@@ -62,9 +63,20 @@ pub(crate) struct Cat {
     times: Vec<u64>,
     /// Per cell, `(arrival time, agent)` of the agent sitting there for good (`NOBODY` if none).
     sitting: Vec<(u32, u32)>,
+    /// The paths the table above was built from, per agent, when built by [`Cat::follow`].
+    recorded: Vec<Rc<Path>>,
+    /// `(agent, recorded path, current path)` for each agent whose path has changed since:
+    /// lookups correct for them, so that a few changed paths need no rebuild.
+    changed: Vec<(usize, Rc<Path>, Rc<Path>)>,
+    /// One bit per cell, set where a path of `changed` goes: only lookups there correct.
+    touched: Vec<u64>,
 }
 
 const NOBODY: u32 = u32::MAX;
+
+/// How many changed paths [`Cat::follow`] lets lookups correct for before it rebuilds: each
+/// one costs every lookup a few comparisons, a rebuild costs a pass over every path and cell.
+const MAX_CHANGED: usize = 4;
 
 impl Cat {
     /// Records every path on a grid of `n_cells` cells; [`Cat::conflicts`] later discounts the
@@ -113,6 +125,51 @@ impl Cat {
         cat
     }
 
+    /// Makes the table describe `paths` (indexed by agent), rebuilding it only when more than
+    /// [`MAX_CHANGED`] of them differ from the ones it was built from. CBS calls it at every
+    /// expansion, where consecutive nodes often differ in one or two paths (a bypass adopts
+    /// one and expands the same node again); on large maps a rebuild costs more than the
+    /// low-level searches it serves.
+    pub(crate) fn follow(&mut self, n_cells: usize, paths: &[Rc<Path>]) {
+        if self.recorded.len() == paths.len() {
+            let changed = paths.iter().zip(&self.recorded).enumerate();
+            let changed = changed.filter(|(_, (now, then))| !Rc::ptr_eq(now, then));
+            if changed.clone().count() <= MAX_CHANGED {
+                let changed = changed
+                    .map(|(agent, (now, then))| (agent, then.clone(), now.clone()))
+                    .collect();
+                self.mark(false);
+                self.changed = changed;
+                self.mark(true);
+                return;
+            }
+        }
+        *self = Cat::new(n_cells, paths.iter().map(|p| &**p));
+        self.recorded = paths.to_vec();
+        self.touched = vec![0; n_cells.div_ceil(64)];
+    }
+
+    /// Sets or clears the `touched` bits of the cells of the changed paths.
+    fn mark(&mut self, on: bool) {
+        for (_, then, now) in &self.changed {
+            for cell in then.cells.iter().chain(&now.cells) {
+                let (word, bit) = (cell.idx() / 64, 1 << (cell.idx() % 64));
+                if on {
+                    self.touched[word] |= bit;
+                } else {
+                    self.touched[word] &= !bit;
+                }
+            }
+        }
+    }
+
+    /// Whether a changed path goes through `cell`.
+    fn touched(&self, cell: CellId) -> bool {
+        self.touched
+            .get(cell.idx() / 64)
+            .is_some_and(|word| word & (1 << (cell.idx() % 64)) != 0)
+    }
+
     /// The visits to `cell` at time `t`.
     fn at(&self, cell: CellId, t: u32) -> &[(u32, CellId)] {
         if self.times[cell.idx()] & (1 << (t % 64)) == 0 {
@@ -130,25 +187,33 @@ impl Cat {
         if self.visits.is_empty() {
             return 0;
         }
-        let own_at = |time: u32| own.map(|p| p.cells.get(time as usize).copied());
-        let mut count = 0;
-        let here = self.at(to, t).len() as u32;
-        count += here - u32::from(own_at(t) == Some(Some(to)));
+        let at = |path: &Path, time: u32| path.cells.get(time as usize).copied();
+        // A path that moved `to → from` arriving at `t`: at `from` at `t`, coming from `to`.
+        let swaps =
+            |path: &Path| from != to && at(path, t) == Some(from) && at(path, t - 1) == Some(to);
+        // A changed path's visits, a swap and its goal are all in the cells it goes through.
+        let touched = self.touched(to);
         let (since, other) = self.sitting[to.idx()];
-        if other != NOBODY && other as usize != agent && t > since {
-            count += 1;
-        }
+        let mut sits = other != NOBODY
+            && other as usize != agent
+            && t > since
+            && !(touched && self.changed.iter().any(|c| c.0 == other as usize));
+        let mut count = self.at(to, t).len() as u32;
         if from != to {
-            // A path that moved `to → from` arriving at `t`: at `from` at `t`, coming from `to`.
-            let swap = self
+            count += self
                 .at(from, t)
                 .iter()
                 .filter(|&&(_, previous)| previous == to)
                 .count() as u32;
-            let own_swap = own_at(t - 1) == Some(Some(to)) && own_at(t) == Some(Some(from));
-            count += swap - u32::from(own_swap);
         }
-        count
+        let mut outdated = 0;
+        for (changed, then, now) in self.changed.iter().filter(|_| touched) {
+            count += u32::from(at(now, t) == Some(to)) + u32::from(swaps(now));
+            outdated += u32::from(at(then, t) == Some(to)) + u32::from(swaps(then));
+            sits |= *changed != agent && now.cells.last() == Some(&to) && t > now.arrival();
+        }
+        let own = own.map_or(0, |p| u32::from(at(p, t) == Some(to)) + u32::from(swaps(p)));
+        count - outdated - own + u32::from(sits)
     }
 }
 
@@ -691,6 +756,66 @@ mod tests {
     use super::*;
     use crate::plan::constraints::Constraint;
     use crate::plan::{Agent, Cell, Grid};
+
+    /// A table that follows changing paths must count what a table built afresh from them
+    /// counts, whether it corrects for the changes or rebuilds (past `MAX_CHANGED`).
+    #[test]
+    fn a_followed_table_counts_like_a_fresh_one() {
+        let grid = Grid::from_ascii("....\n.#..\n....\n..#.").unwrap();
+        let cells: Vec<CellId> = (0..grid.n_cells() as u32)
+            .map(CellId)
+            .filter(|&c| grid.cost(c).is_some())
+            .collect();
+        let seed = std::cell::Cell::new(7u64);
+        let random = |n: usize| {
+            let next = seed.get().wrapping_mul(6364136223846793005);
+            seed.set(next.wrapping_add(1442695040888963407));
+            (seed.get() >> 33) as usize % n
+        };
+        // A random walk that jumps to agent `i`'s own goal at its end (goals differ, as in CBS).
+        let walk = |i: usize| {
+            let mut path = vec![cells[random(cells.len())]];
+            for _ in 0..random(8) {
+                let here = *path.last().unwrap();
+                let options = grid.neighbours(here);
+                path.push(if random(4) == 0 {
+                    here
+                } else {
+                    options[random(options.len())]
+                });
+            }
+            path.push(cells[i]);
+            Rc::new(Path {
+                cells: path,
+                cost: 0,
+            })
+        };
+        let n_agents = 6;
+        let mut paths: Vec<Rc<Path>> = (0..n_agents).map(walk).collect();
+        let mut followed = Cat::default();
+        for round in 0..40 {
+            for _ in 0..round % 7 {
+                let agent = random(n_agents);
+                paths[agent] = walk(agent);
+            }
+            followed.follow(grid.n_cells(), &paths);
+            let fresh = Cat::new(grid.n_cells(), paths.iter().map(|p| &**p));
+            for (agent, from, t) in (0..n_agents).flat_map(|a| {
+                cells
+                    .iter()
+                    .flat_map(move |&c| (1..12).map(move |t| (a, c, t)))
+            }) {
+                for &to in grid.neighbours(from).iter().chain([&from]) {
+                    let own = Some(&*paths[agent]);
+                    assert_eq!(
+                        followed.conflicts(agent, own, from, to, t),
+                        fresh.conflicts(agent, own, from, to, t),
+                        "round {round}, agent {agent}, {from:?} → {to:?} at {t}"
+                    );
+                }
+            }
+        }
+    }
 
     /// Large maps and late constraints use the hash map, which the small instances of the
     /// other tests never reach: both closed maps must give the same search.

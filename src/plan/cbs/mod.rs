@@ -209,6 +209,8 @@ pub(crate) struct Cbs<'a> {
     memory: usize,
     /// Paths the root takes instead of planning (a WDG pair search starts from the node's).
     root_paths: Option<Vec<Rc<Path>>>,
+    /// The conflict-avoidance table of the last expanded node, kept to be updated, not rebuilt.
+    cat: Cat,
     pub(crate) stats: Stats,
 }
 
@@ -262,6 +264,7 @@ impl<'a> Cbs<'a> {
             pause_at_work: None,
             root_paths: None,
             memory: 0,
+            cat: Cat::default(),
             stats,
         }
     }
@@ -1170,14 +1173,11 @@ impl<'a> Cbs<'a> {
             agents,
             instance,
         );
-        let cat = if self.options.conflict_avoidance {
-            Cat::new(
-                self.instance.grid().n_cells(),
-                state.paths.iter().map(|p| &**p),
-            )
-        } else {
-            Cat::default()
-        };
+        // Taken out for the children's searches, which borrow the search mutably, and put back.
+        let mut cat = std::mem::take(&mut self.cat);
+        if self.options.conflict_avoidance {
+            cat.follow(self.instance.grid().n_cells(), &state.paths);
+        }
         let parent_cost = self.nodes[id as usize].cost;
         let parent_f = self.nodes[id as usize].f();
         let parent_conflicts = self.nodes[id as usize].conflicts.len();
@@ -1224,10 +1224,12 @@ impl<'a> Cbs<'a> {
                 self.forget(old);
                 self.stats.bypasses += 1;
                 self.push(id);
+                self.cat = cat;
                 return;
             }
             children.push(child);
         }
+        self.cat = cat;
         for mut child in children {
             // Path-max: a child's subtree lies inside its parent's, so the parent's f bounds it.
             child.h = parent_f.saturating_sub(child.lb);
