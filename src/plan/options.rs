@@ -152,7 +152,8 @@ pub struct Options {
     /// [`crate::plan::PlanError::Halted`], so a long search fails cleanly instead of exhausting
     /// the machine's memory. Default [`DEFAULT_MEMORY_LIMIT`]. Not counted: the distance tables
     /// (one per goal, made before the search), the low level's per-thread scratch (at most
-    /// 128 MiB, kept between searches) and the conflict graph's cover cache (4 096 components).
+    /// 128 MiB, kept between searches), the conflict graph's cover cache (4 096 components)
+    /// and the conflict-avoidance table each search keeps (one entry per cell and path step).
     pub memory_limit: usize,
 }
 
