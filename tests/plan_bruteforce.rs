@@ -721,6 +721,23 @@ fn rectangles_start_at_a_wall_the_agent_behind_cannot_cross() {
     assert!(stats.rectangle_splits > 0, "{stats:?}");
 }
 
+#[test]
+fn a_target_split_bars_every_later_crosser_of_the_goal() {
+    // The first agent reaches its goal (3, 0) at t = 1; the other two then cross it along row 0,
+    // at t = 2 and t = 3. Split at the first crossing, the child where the sitter arrives by
+    // t = 2 keeps both crossers out of its goal, not only the one of the conflict.
+    let map = ".......\n.......";
+    let agents = [((3, 1), (3, 0)), ((0, 0), (6, 0)), ((1, 0), (5, 0))];
+    let targets_only = Options {
+        target_reasoning: true,
+        ..Options::plain()
+    };
+    for options in [targets_only, Options::default()] {
+        let stats = solve_hand_made(map, &agents, &options);
+        assert!(stats.target_barriers > 0, "{stats:?}");
+    }
+}
+
 /// `map` with rows and columns swapped.
 fn transpose(map: &str) -> String {
     let rows: Vec<Vec<char>> = map.lines().map(|l| l.trim().chars().collect()).collect();

@@ -101,6 +101,10 @@ pub struct Stats {
     pub rectangle_splits: u64,
     /// Conflicts split as corridors (range constraints on the corridor's ends).
     pub corridor_splits: u64,
+    /// Barriers a target split gave agents beside the conflict's own: every other agent that
+    /// enters the sitter's goal after the conflict's time is kept out in the child where the
+    /// sitter arrives by then.
+    pub target_barriers: u64,
     /// MDDs built (cached per agent and constraint set).
     pub mdds_built: u64,
     /// 2-agent sub-searches run for WDG edge weights.

@@ -1,9 +1,9 @@
 //! Conflicts between two paths: detection, cardinality and the split into two constraint sets.
 
 use super::mdd::Mdd;
-use crate::plan::CellId;
 use crate::plan::constraints::Constraint;
 use crate::plan::low_level::Path;
+use crate::plan::{CellId, Grid};
 
 /// What kind of conflict, with the data its split needs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,8 +43,16 @@ impl Conflict {
         self.a == agent || self.b == agent
     }
 
-    /// Cardinality from both agents' MDDs.
-    pub(crate) fn classify(&self, mdd_a: &Mdd, mdd_b: &Mdd, goal_a: CellId) -> Class {
+    /// Cardinality from both agents' MDDs. For a target conflict `b`'s child is the barrier on
+    /// `a`'s goal from `t` on (with target reasoning), which costs `b` more when every optimal
+    /// path of it enters that goal at `t` or later, not only when all are there at `t`.
+    pub(crate) fn classify(
+        &self,
+        mdd_a: &Mdd,
+        mdd_b: &Mdd,
+        goal_a: CellId,
+        barrier: Option<&Grid>,
+    ) -> Class {
         let (hard_a, hard_b) = match self.kind {
             Kind::Vertex { cell, t } => (
                 mdd_a.singleton(t) == Some(cell),
@@ -54,7 +62,13 @@ impl Conflict {
                 mdd_a.singleton(t - 1) == Some(from) && mdd_a.singleton(t) == Some(to),
                 mdd_b.singleton(t - 1) == Some(to) && mdd_b.singleton(t) == Some(from),
             ),
-            Kind::Target { t } => (mdd_a.all_arrive_by(t), mdd_b.singleton(t) == Some(goal_a)),
+            Kind::Target { t } => (
+                mdd_a.all_arrive_by(t),
+                match barrier {
+                    Some(grid) => !mdd_b.avoids(grid, &[(goal_a, t, u32::MAX)]),
+                    None => mdd_b.singleton(t) == Some(goal_a),
+                },
+            ),
         };
         match (hard_a, hard_b) {
             (true, true) => Class::Cardinal,

@@ -39,7 +39,7 @@ use super::hash::FxMap;
 use super::low_level::{self, Cat, DeadZone, Path, Query};
 use super::solution::ConflictTally;
 use super::{
-    HaltReason, HighLevelHeuristic, InitialPaths, Instance, Options, PlanError, Stats,
+    CellId, HaltReason, HighLevelHeuristic, InitialPaths, Instance, Options, PlanError, Stats,
     bidirectional,
 };
 
@@ -839,7 +839,11 @@ impl<'a> Cbs<'a> {
     /// instead of its own.
     fn classify_one(&mut self, c: Conflict, state: &State) -> (Class, Option<Split>) {
         let (mdd_a, mdd_b) = (self.mdd(c.a, state), self.mdd(c.b, state));
-        let class = c.classify(&mdd_a, &mdd_b, self.goal(c.a));
+        let barrier = self
+            .options
+            .target_reasoning
+            .then_some(self.instance.grid());
+        let class = c.classify(&mdd_a, &mdd_b, self.goal(c.a), barrier);
         let symmetric = if !self.symmetry_on() {
             None
         } else {
@@ -1191,7 +1195,18 @@ impl<'a> Cbs<'a> {
                 }
                 split.children
             }
-            None => chosen.split(self.goal(chosen.a), self.options.target_reasoning),
+            None => {
+                let goal = self.goal(chosen.a);
+                let mut children = chosen.split(goal, self.options.target_reasoning);
+                if let Kind::Target { t } = chosen.kind
+                    && self.options.target_reasoning
+                {
+                    let crossers = self.crossers(&chosen, goal, t, state);
+                    self.stats.target_barriers += crossers.len() as u64;
+                    children[1].extend(crossers);
+                }
+                children
+            }
         };
         for added in children_constraints {
             let Some(child) = self.child(id, state, &cat, added) else {
@@ -1261,6 +1276,29 @@ impl<'a> Cbs<'a> {
         self.memory = self.memory.saturating_sub(freed);
     }
 
+    /// A sitter that arrives by `t` keeps *every* agent out of its goal from `t` on, not only
+    /// the one it conflicts with: the barriers of the other agents whose paths enter the goal
+    /// at `t` or later, for the target split's second child. Each would otherwise take a
+    /// split of its own below that child, doubling the subtree each time (on the weighted
+    /// 20 × 13 grid with 100 machines every split is a target conflict, up to 5 464 of them
+    /// between one sitter and one crosser).
+    fn crossers(
+        &self,
+        c: &Conflict,
+        goal: CellId,
+        t: u32,
+        state: &State,
+    ) -> Vec<(usize, Constraint)> {
+        (0..self.agents.len())
+            .filter(|&other| other != c.a && other != c.b)
+            .filter(|&other| {
+                let cells = &state.paths[other].cells;
+                cells.iter().skip(t as usize).any(|&cell| cell == goal)
+            })
+            .map(|other| (other, Constraint::Barrier { cell: goal, t }))
+            .collect()
+    }
+
     /// The child of `id` that adds `added`; `None` when a replanned agent has no path.
     fn child(
         &mut self,
@@ -1301,11 +1339,12 @@ impl<'a> Cbs<'a> {
             let untouched = added.iter().all(|(a, _)| !c.involves(*a));
             known.push(parent.known.get(i).cloned().flatten().filter(|_| untouched));
         }
-        for (agent, path, agent_lb) in &replanned {
+        for (k, (agent, path, agent_lb)) in replanned.iter().enumerate() {
             cost = cost - state.paths[*agent].cost + path.cost;
             lb = lb - state.lbs[*agent] + agent_lb;
             for other in 0..self.agents.len() {
-                if other == *agent {
+                // Two agents replanned here: their conflicts were found with the first.
+                if other == *agent || replanned[..k].iter().any(|(a, _, _)| *a == other) {
                     continue;
                 }
                 let other_path = replanned
