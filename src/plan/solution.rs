@@ -102,8 +102,8 @@ pub struct Stats {
     /// Conflicts split as corridors (range constraints on the corridor's ends).
     pub corridor_splits: u64,
     /// Barriers a target split gave agents beside the conflict's own: every other agent that
-    /// enters the sitter's goal after the conflict's time is kept out in the child where the
-    /// sitter arrives by then.
+    /// enters the sitter's goal at the conflict's time or later is kept out in the child where
+    /// the sitter arrives by then.
     pub target_barriers: u64,
     /// MDDs built (cached per agent and constraint set).
     pub mdds_built: u64,
