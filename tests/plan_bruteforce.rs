@@ -465,7 +465,7 @@ proptest! {
     }
 
     #[test]
-    fn every_single_technique_is_optimal(case in case(), which in 0usize..8) {
+    fn every_single_technique_is_optimal(case in case(), which in 0usize..9) {
         let mut options = Options::plain();
         match which {
             0 => options.prioritize_conflicts = true,
@@ -481,6 +481,7 @@ proptest! {
                 options.prioritize_conflicts = true;
             }
             6 => options.heuristic = HighLevelHeuristic::Wdg,
+            7 => options.independence = true,
             _ => options.heuristic = HighLevelHeuristic::WdgTriples,
         }
         check(&case, &options, 1.0, Budget::MayHalt)?;

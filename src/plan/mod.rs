@@ -52,6 +52,8 @@ mod validate;
 use std::rc::Rc;
 use std::time::Instant;
 
+use cbs::independence::Grouped;
+
 pub use constraints::Constraint;
 pub use error::PlanError;
 pub use grid::{Cell, CellId, Grid};
@@ -142,6 +144,22 @@ pub(crate) fn solve_constrained(
     let started = Instant::now();
     let agents: Vec<usize> = (0..instance.n_agents()).collect();
     let unconstrained = base.iter().all(Vec::is_empty);
+    let (mut grouped, mut grouped_bound, mut fleet_options) = (Stats::default(), 0, None);
+    if options.independence
+        && options.suboptimality.is_none()
+        && unconstrained
+        && instance.n_agents() > 1
+    {
+        match by_groups(instance, options, started)? {
+            Groups::Done(plan) => return Ok(plan),
+            Groups::Left {
+                options,
+                lower_bound,
+                stats,
+            } => (fleet_options, grouped_bound, grouped) = (Some(options), lower_bound, stats),
+        }
+    }
+    let options = fleet_options.as_ref().unwrap_or(options);
     // Focal mode: an optimal search beside it may prove an incumbent within `w` sooner than
     // focal search's own bound does. The two share the memory limit.
     let focal = options.suboptimality.is_some()
@@ -177,6 +195,7 @@ pub(crate) fn solve_constrained(
     }
     let outcome = search.run();
     (search.stats.bound_nodes, search.stats.bound_s) = bound_stats.get();
+    search.stats.absorb(&grouped);
     let outcome = outcome.map_err(|e| match e {
         PlanError::Halted {
             reason,
@@ -185,7 +204,7 @@ pub(crate) fn solve_constrained(
             ..
         } => PlanError::Halted {
             reason,
-            lower_bound,
+            lower_bound: lower_bound.max(grouped_bound),
             upper_bound,
             runtime_s: started.elapsed().as_secs_f64(),
             stats: Some(Box::new(search.stats.clone())),
@@ -202,6 +221,97 @@ pub(crate) fn solve_constrained(
         found = polished.into_iter().map(Rc::new).collect();
         search.stats.polish_s = started.elapsed().as_secs_f64();
     }
+    Ok(plan_of(
+        instance,
+        options,
+        &found,
+        outcome.lower_bound,
+        search.stats,
+    ))
+}
+
+/// What independence detection leaves to the fleet's search.
+enum Groups {
+    /// It solved the instance.
+    Done(Plan),
+    /// It did not: the options for the fleet's search (the CT nodes and time left), the lower
+    /// bound the groups showed, and what their searches did.
+    Left {
+        options: Options,
+        lower_bound: u64,
+        stats: Stats,
+    },
+}
+
+/// Optimal planning by independence detection ([`Options::independence`]), given at most half
+/// the time `options.halt`'s deadline leaves after `started`: where the groups do not finish
+/// in it, or merge past half the fleet, the fleet's search, with its incumbents, gets the rest.
+fn by_groups(
+    instance: &Instance,
+    options: &Options,
+    started: Instant,
+) -> Result<Groups, PlanError> {
+    let now = Instant::now();
+    let halfway = |deadline: Instant| now + deadline.saturating_duration_since(now) / 2;
+    let halt = Halt {
+        deadline: options.halt.deadline.map(halfway),
+        ..options.halt
+    };
+    let mut stats = Stats::default();
+    let found =
+        cbs::independence::solve_by_groups(instance, &options.clone().with_halt(halt), &mut stats);
+    stats.total_s = started.elapsed().as_secs_f64();
+    let lower_bound = match found {
+        Ok(Grouped::Solved(outcome)) => {
+            let (paths, bound) = (&outcome.paths, outcome.lower_bound);
+            return Ok(Groups::Done(plan_of(
+                instance, options, paths, bound, stats,
+            )));
+        }
+        Ok(Grouped::Joined) => 0,
+        Err(PlanError::Halted {
+            reason: HaltReason::Deadline,
+            lower_bound,
+            ..
+        }) if options.halt.deadline.is_some_and(|d| Instant::now() < d) => lower_bound,
+        Err(PlanError::Halted {
+            reason,
+            lower_bound,
+            upper_bound,
+            ..
+        }) => {
+            return Err(PlanError::Halted {
+                reason,
+                lower_bound,
+                upper_bound,
+                runtime_s: stats.total_s,
+                stats: Some(Box::new(stats)),
+            });
+        }
+        Err(e) => return Err(e),
+    };
+    let halt = Halt {
+        max_expansions: options
+            .halt
+            .max_expansions
+            .map(|m| m.saturating_sub(stats.nodes_expanded)),
+        ..options.halt
+    };
+    Ok(Groups::Left {
+        options: options.clone().with_halt(halt),
+        lower_bound,
+        stats,
+    })
+}
+
+/// The plan of the paths `found` (one per agent), proven to cost at least `lower_bound`.
+fn plan_of(
+    instance: &Instance,
+    options: &Options,
+    found: &[Rc<low_level::Path>],
+    lower_bound: u64,
+    stats: Stats,
+) -> Plan {
     let grid = instance.grid();
     let paths: Vec<Vec<Cell>> = found
         .iter()
@@ -210,13 +320,13 @@ pub(crate) fn solve_constrained(
     let costs: Vec<u64> = found.iter().map(|p| p.cost).collect();
     let soc = costs.iter().sum();
     let makespan = paths.iter().map(|p| p.len() - 1).max().unwrap_or(0);
-    Ok(Plan {
+    Plan {
         paths,
         costs,
         soc,
         makespan,
-        lower_bound: outcome.lower_bound,
-        is_optimal: options.suboptimality.is_none() || outcome.lower_bound == soc,
-        stats: search.stats,
-    })
+        lower_bound,
+        is_optimal: options.suboptimality.is_none() || lower_bound == soc,
+        stats,
+    }
 }

@@ -127,6 +127,11 @@ pub struct Options {
     /// On a uniform grid, split a non-cardinal conflict of two agents whose MDDs hold no
     /// conflict-free pair of paths by making one or the other arrive later (a cardinal split).
     pub dependency_splitting: bool,
+    /// Optimal mode: plan the groups of agents whose paths do not meet one by one, merging two
+    /// when they do (independence detection, Standley 2010), instead of one constraint tree over
+    /// the fleet, which explores the product of far-apart clusters' alternatives. Ignored with
+    /// `suboptimality` and when agents carry base constraints.
+    pub independence: bool,
     /// How the root finds the first paths (agents with base constraints always use the table).
     pub initial_paths: InitialPaths,
     /// `Some(n)`: once CBS has expanded `n` CT nodes without finishing, or has spent
@@ -176,6 +181,7 @@ impl Default for Options {
             rectangle_reasoning: true,
             corridor_reasoning: true,
             dependency_splitting: true,
+            independence: true,
             initial_paths: InitialPaths::Table,
             incumbent_after: Some(DEFAULT_INCUMBENT_AFTER),
             bound_search: Some(DEFAULT_BOUND_SEARCH_CHUNK),
@@ -218,6 +224,7 @@ impl Options {
             rectangle_reasoning: false,
             corridor_reasoning: false,
             dependency_splitting: false,
+            independence: false,
             initial_paths: InitialPaths::Table,
             incumbent_after: None,
             bound_search: None,

@@ -76,6 +76,28 @@ impl ConflictTally {
     pub fn total(&self) -> u64 {
         self.vertex + self.edge + self.target
     }
+
+    /// Adds `other`'s counts (of the same agents) to these.
+    fn add(&mut self, other: &ConflictTally) {
+        self.vertex += other.vertex;
+        self.edge += other.edge;
+        self.target += other.target;
+        for (cell, c) in &other.by_cell {
+            let here = self.by_cell.entry(*cell).or_default();
+            here.vertex += c.vertex;
+            here.edge += c.edge;
+            here.target += c.target;
+        }
+        if self.by_agent.len() < other.by_agent.len() {
+            self.by_agent.resize(other.by_agent.len(), 0);
+        }
+        for (mine, theirs) in self.by_agent.iter_mut().zip(&other.by_agent) {
+            *mine += theirs;
+        }
+        for (pair, n) in &other.by_pair {
+            *self.by_pair.entry(*pair).or_default() += n;
+        }
+    }
 }
 
 /// What a search did.
@@ -115,6 +137,14 @@ pub struct Stats {
     pub dependency_checks: u64,
     /// Conflicts split as dependent pairs (each child makes one of the two arrive later).
     pub dependency_splits: u64,
+    /// Independence detection: groups merged (and the merged group solved), groups replanned
+    /// at the same cost clear of another's paths instead, and the most agents one group held
+    /// (0 when it did not run).
+    pub groups_merged: u64,
+    /// See `groups_merged`.
+    pub groups_cleared: u64,
+    /// See `groups_merged`.
+    pub largest_group: usize,
     /// Seconds planning the root's paths.
     pub root_s: f64,
     /// Seconds in the low level after the root. The phases' times do not overlap: the low level
@@ -138,6 +168,47 @@ pub struct Stats {
     pub bound_s: f64,
     /// Seconds in total.
     pub total_s: f64,
+}
+
+impl Stats {
+    /// Adds what another search of some of the same agents did (independence detection's group
+    /// searches): counts and seconds add up, the conflicts it resolved join these. Its initial
+    /// conflicts and its incumbent do not: they are its own, not the fleet's.
+    pub(crate) fn absorb(&mut self, other: &Stats) {
+        self.nodes_generated += other.nodes_generated;
+        self.nodes_expanded += other.nodes_expanded;
+        self.low_level_calls += other.low_level_calls;
+        self.low_level_expansions += other.low_level_expansions;
+        self.resolved_conflicts.add(&other.resolved_conflicts);
+        for (mine, theirs) in self
+            .split_by_cardinality
+            .iter_mut()
+            .zip(other.split_by_cardinality)
+        {
+            *mine += theirs;
+        }
+        self.bypasses += other.bypasses;
+        self.rectangle_splits += other.rectangle_splits;
+        self.corridor_splits += other.corridor_splits;
+        self.target_barriers += other.target_barriers;
+        self.mdds_built += other.mdds_built;
+        self.wdg_subproblems += other.wdg_subproblems;
+        self.wdg_triples += other.wdg_triples;
+        self.dependency_checks += other.dependency_checks;
+        self.dependency_splits += other.dependency_splits;
+        self.groups_merged += other.groups_merged;
+        self.groups_cleared += other.groups_cleared;
+        self.largest_group = self.largest_group.max(other.largest_group);
+        self.root_s += other.root_s;
+        self.low_level_s += other.low_level_s;
+        self.classify_s += other.classify_s;
+        self.heuristic_s += other.heuristic_s;
+        self.incumbent_s += other.incumbent_s;
+        self.polish_s += other.polish_s;
+        self.bound_nodes += other.bound_nodes;
+        self.bound_s += other.bound_s;
+        self.total_s += other.total_s;
+    }
 }
 
 /// A conflict-free plan.

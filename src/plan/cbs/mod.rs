@@ -23,6 +23,7 @@
 
 mod conflict;
 mod heuristic;
+pub(crate) mod independence;
 mod mdd;
 mod symmetry;
 
@@ -211,6 +212,9 @@ pub(crate) struct Cbs<'a> {
     root_paths: Option<Vec<Rc<Path>>>,
     /// The conflict-avoidance table of the last expanded node, kept to be updated, not rebuilt.
     cat: Cat,
+    /// Paths of agents outside this search that its low level steers clear of where that
+    /// costs nothing (see [`Cbs::avoiding`]); in the CAT after the local agents' paths.
+    avoid: Vec<Rc<Path>>,
     pub(crate) stats: Stats,
 }
 
@@ -265,8 +269,17 @@ impl<'a> Cbs<'a> {
             root_paths: None,
             memory: 0,
             cat: Cat::default(),
+            avoid: Vec::new(),
             stats,
         }
+    }
+
+    /// The search with its conflict-avoidance table also holding `paths`, other agents' plans
+    /// it should keep clear of when a tie allows: independence detection solves a group with
+    /// the other groups' paths here, so that it rarely has to merge them.
+    pub(crate) fn avoiding(mut self, paths: Vec<Rc<Path>>) -> Cbs<'a> {
+        self.avoid = paths;
+        self
     }
 
     /// The search starting from `paths`, each optimal for its agent under its base constraints,
@@ -686,7 +699,9 @@ impl<'a> Cbs<'a> {
             agent,
             table: &table,
             cat,
-            cat_agent: local,
+            // Without its own path the agent is not in the table, where index `local` may be
+            // another's (at the root, the first of the avoided paths).
+            cat_agent: if own.is_some() { local } else { usize::MAX },
             own,
             dead_zone: dead_zone.as_ref(),
         };
@@ -725,7 +740,8 @@ impl<'a> Cbs<'a> {
         }
         for local in planned.len()..self.agents.len() {
             let cat = if self.options.conflict_avoidance {
-                Cat::new(self.instance.grid().n_cells(), planned.iter().map(|p| &**p))
+                let paths = planned.iter().chain(&self.avoid).map(|p| &**p);
+                Cat::new(self.instance.grid().n_cells(), paths)
             } else {
                 Cat::default()
             };
@@ -1188,7 +1204,13 @@ impl<'a> Cbs<'a> {
         // Taken out for the children's searches, which borrow the search mutably, and put back.
         let mut cat = std::mem::take(&mut self.cat);
         if self.options.conflict_avoidance {
-            cat.follow(self.instance.grid().n_cells(), &state.paths);
+            let n_cells = self.instance.grid().n_cells();
+            if self.avoid.is_empty() {
+                cat.follow(n_cells, &state.paths);
+            } else {
+                let paths: Vec<Rc<Path>> = state.paths.iter().chain(&self.avoid).cloned().collect();
+                cat.follow(n_cells, &paths);
+            }
         }
         let parent_cost = self.nodes[id as usize].cost;
         let parent_f = self.nodes[id as usize].f();

@@ -140,6 +140,16 @@ impl<'a> Anytime<'a> {
         }
         Ok(Some(lns.cbs_paths()))
     }
+
+    /// The cheapest plan so far, if a round found one.
+    pub(crate) fn best(&self) -> Option<Vec<Path>> {
+        self.lns.as_ref().map(|lns| lns.cbs_paths())
+    }
+
+    /// Its sum of costs.
+    pub(crate) fn best_soc(&self) -> Option<u64> {
+        self.lns.as_ref().map(|lns| lns.soc())
+    }
 }
 
 #[cfg(test)]
