@@ -49,6 +49,9 @@ pub struct MapfArgs {
     /// Turn dependency splitting (dependent pairs made to arrive later, one per child) off.
     #[arg(long)]
     pub no_dependency: bool,
+    /// Turn independence detection (groups of agents that do not meet planned apart) off.
+    #[arg(long)]
+    pub no_independence: bool,
     /// Turn the incumbent (an anytime plan CBS asks for after 64 CT nodes) off.
     #[arg(long)]
     pub no_incumbent: bool,
@@ -121,6 +124,7 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.rectangle_reasoning &= !args.no_rectangle;
     base.corridor_reasoning &= !args.no_corridor;
     base.dependency_splitting &= !args.no_dependency;
+    base.independence &= !args.no_independence;
     if args.no_incumbent {
         base.incumbent_after = None;
     }
