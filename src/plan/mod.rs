@@ -291,10 +291,7 @@ fn by_groups(
         Err(e) => return Err(e),
     };
     let halt = Halt {
-        max_expansions: options
-            .halt
-            .max_expansions
-            .map(|m| m.saturating_sub(stats.nodes_expanded)),
+        max_expansions: cbs::independence::nodes_left(options, &stats),
         ..options.halt
     };
     Ok(Groups::Left {

@@ -335,13 +335,14 @@ impl Fleet<'_, '_> {
             },
             ..self.options.clone()
         };
-        let base = vec![clear.clone().unwrap_or_default(); agents.len()];
+        let incumbents = clear.is_none();
+        let base = vec![clear.unwrap_or_default(); agents.len()];
         let avoid = (0..paths.len())
             .filter(|a| !agents.contains(a))
             .map(|a| Rc::clone(&paths[a]))
             .collect();
         let mut search = Cbs::new(self.instance, &options, agents.to_vec(), base).avoiding(avoid);
-        if clear.is_none() {
+        if incumbents {
             // The fleet's anytime plan, restricted to the group: a plan of the group alone.
             let anytime = self.anytime;
             let source = Box::new(move |halt: &Halt, work: Option<u64>| {
@@ -360,8 +361,8 @@ impl Fleet<'_, '_> {
     }
 }
 
-/// The CT nodes `options.halt` leaves after the group searches' so far.
-fn nodes_left(options: &Options, stats: &Stats) -> Option<u64> {
+/// The CT nodes `options.halt` leaves after the searches counted in `stats`.
+pub(crate) fn nodes_left(options: &Options, stats: &Stats) -> Option<u64> {
     let max = options.halt.max_expansions?;
     Some(max.saturating_sub(stats.nodes_expanded))
 }
