@@ -350,6 +350,15 @@ fn door_case() -> impl Strategy<Value = Case> {
 /// Plain CBS with only rectangle reasoning, only corridor reasoning, each with conflict
 /// prioritisation (the MDD-classified path), or every technique on (with bidirectional A*
 /// initial paths, or the table's).
+/// The default options with CBS solving every merged group: the joint search would take the
+/// whole of these tiny cases, and the CBS techniques they test with it.
+fn cbs_defaults() -> Options {
+    Options {
+        joint_search: false,
+        ..Options::default()
+    }
+}
+
 fn symmetry_options(which: usize) -> Options {
     let mut options = Options::plain();
     match which {
@@ -367,10 +376,10 @@ fn symmetry_options(which: usize) -> Options {
         4 => {
             options = Options {
                 initial_paths: InitialPaths::Bidirectional,
-                ..Options::default()
+                ..cbs_defaults()
             }
         }
-        _ => options = Options::default(),
+        _ => options = cbs_defaults(),
     }
     options
 }
@@ -385,9 +394,12 @@ fn instance(case: &Case) -> Option<Instance> {
 enum Budget {
     /// Must solve within the budget.
     MustSolve,
-    /// A few weighted corridor-like cases need more than the budget (one 4 × 3 case with
-    /// weights 1 and 4 is still open after 20 000 CT nodes with every technique on: corridor
-    /// reasoning is missing); the search must then halt with a lower bound at most the optimum.
+    /// Must solve within the budget, and prove an unsolvable instance unsolvable.
+    Exact,
+    /// A few weighted corridor-like cases need more than the budget of CBS (one 4 × 3 case with
+    /// weights 1 and 4 is still open after 20 000 CT nodes with every CBS technique on: corridor
+    /// reasoning is missing; the joint search solves it); the search must then halt with a
+    /// lower bound at most the optimum.
     MayHalt,
 }
 
@@ -408,7 +420,11 @@ fn check(case: &Case, options: &Options, w: f64, budget: Budget) -> Result<(), T
     let optimum = brute_force(case.width, case.height, &case.costs, &case.agents);
     // CBS cannot prove most unsolvable instances unsolvable (its tree is infinite); a small
     // budget is enough to check that it never returns a plan for them.
-    let max_expansions = if optimum.is_some() { 2_000 } else { 50 };
+    let max_expansions = if optimum.is_some() || budget == Budget::Exact {
+        2_000
+    } else {
+        50
+    };
     let options = options.clone().with_halt(Halt {
         deadline: None,
         max_expansions: Some(max_expansions),
@@ -440,7 +456,8 @@ fn check(case: &Case, options: &Options, w: f64, budget: Budget) -> Result<(), T
             prop_assert!(lower_bound <= opt, "lower bound {lower_bound} above {opt}");
         }
         (Some(opt), Err(e)) => prop_assert!(false, "optimum {opt} exists but solve failed: {e}"),
-        (None, Err(PlanError::Infeasible | PlanError::Halted { .. })) => {}
+        (None, Err(PlanError::Infeasible)) => {}
+        (None, Err(PlanError::Halted { .. })) if budget != Budget::Exact => {}
         (None, Err(e)) => prop_assert!(false, "unexpected error {e}"),
     }
     Ok(())
@@ -456,7 +473,14 @@ proptest! {
 
     #[test]
     fn default_options_are_optimal(case in case()) {
-        check(&case, &Options::default(), 1.0, Budget::MayHalt)?;
+        // Two or three agents: every conflict ends in a merged group of at most three agents,
+        // which the joint search solves exactly or proves unsolvable.
+        check(&case, &Options::default(), 1.0, Budget::Exact)?;
+    }
+
+    #[test]
+    fn default_options_without_the_joint_search_are_optimal(case in case()) {
+        check(&case, &cbs_defaults(), 1.0, Budget::MayHalt)?;
     }
 
     #[test]
@@ -499,7 +523,7 @@ proptest! {
     // bound proves it optimal (plain CBS, whose bound rises slowest, too), or within the bound.
     #[test]
     fn an_incumbent_from_the_start_keeps_the_search_optimal(case in case(), plain in any::<bool>()) {
-        let base = if plain { Options::plain() } else { Options::default() };
+        let base = if plain { Options::plain() } else { cbs_defaults() };
         let options = Options { incumbent_after: Some(0), ..base };
         check(&case, &options, 1.0, Budget::MayHalt)?;
     }
@@ -593,11 +617,11 @@ fn an_optimal_incumbent_ends_the_search_at_the_root() {
     let agents = [((0, 1), (3, 1)), ((3, 1), (0, 1)), ((5, 0), (5, 1))];
     let options = Options {
         incumbent_after: Some(0),
-        ..Options::default()
+        ..cbs_defaults()
     };
     let stats = solve_hand_made(map, &agents, &options);
     assert_eq!(stats.nodes_expanded, 0);
-    let plain = solve_hand_made(map, &agents, &Options::default());
+    let plain = solve_hand_made(map, &agents, &cbs_defaults());
     assert_eq!(plain.incumbent_soc, None, "finished before asking for one");
     assert!(plain.nodes_expanded > 0);
     assert!(stats.incumbent_soc.is_some(), "an incumbent was asked for");
@@ -641,7 +665,7 @@ fn rectangle_reasoning_fires_in_an_open_room() {
     // inside the 3 x 3 rectangle between (2, 2) and (4, 4) in many symmetric ways.
     let map = ".....\n.....\n.....\n.....\n.....";
     let agents = [((0, 2), (4, 3)), ((2, 0), (3, 4))];
-    for options in [symmetry_options(0), symmetry_options(2), Options::default()] {
+    for options in [symmetry_options(0), symmetry_options(2), cbs_defaults()] {
         let stats = solve_hand_made(map, &agents, &options);
         assert!(stats.rectangle_splits > 0, "{options:?}: {stats:?}");
     }
@@ -733,7 +757,7 @@ fn a_target_split_bars_every_later_crosser_of_the_goal() {
         target_reasoning: true,
         ..Options::plain()
     };
-    for options in [targets_only, Options::default()] {
+    for options in [targets_only, cbs_defaults()] {
         let stats = solve_hand_made(map, &agents, &options);
         assert!(stats.target_barriers > 0, "{stats:?}");
     }
@@ -754,10 +778,55 @@ fn corridor_reasoning_fires_in_a_corridor() {
     // through, which plain CBS learns one vertex constraint at a time.
     let map = "..#####..\n.........\n..#####..";
     let agents = [((0, 0), (8, 2)), ((8, 0), (0, 2))];
-    for options in [symmetry_options(1), symmetry_options(3), Options::default()] {
+    for options in [symmetry_options(1), symmetry_options(3), cbs_defaults()] {
         let stats = solve_hand_made(map, &agents, &options);
         assert!(stats.corridor_splits > 0, "{options:?}: {stats:?}");
     }
     let plain = solve_hand_made(map, &agents, &Options::plain());
     assert_eq!(plain.corridor_splits, 0);
+}
+
+/// One agent's goal lies in the dear corridor the other must leave through, with weights 1 and
+/// 4 and priorities 2 and 1: CBS alone raises its bound by one cost unit per split and is still
+/// open after 20 000 CT nodes; the merged pair goes to the joint search, which solves it.
+#[test]
+fn a_weighted_pair_cbs_cannot_finish_is_solved_jointly() {
+    let costs = [1, 0, 0, 0, 1, 0, 4, 0, 1, 1, 4, 1]
+        .map(|c| (c > 0).then_some(c))
+        .to_vec();
+    let agents = vec![
+        Agent {
+            priority: 2,
+            ..Agent::new("a0", Cell::new(0, 0), Cell::new(2, 2))
+        },
+        Agent::new("a1", Cell::new(2, 1), Cell::new(1, 2)),
+    ];
+    let optimum = brute_force(4, 3, &costs, &agents).unwrap();
+    let instance = Instance::new(Grid::new(4, 3, costs).unwrap(), agents).unwrap();
+    let options = Options::default().with_halt(Halt {
+        deadline: None,
+        max_expansions: Some(2_000),
+    });
+    let plan = plan::solve(&instance, &options).unwrap();
+    assert_eq!(plan.soc, optimum);
+    assert!(plan.is_optimal);
+    assert_eq!(plan::validate(&instance, &plan.paths).unwrap().soc, optimum);
+    assert_eq!(plan.stats.groups_joint, 1, "{:?}", plan.stats);
+}
+
+/// Two agents that must swap ends of a dead-end corridor: no plan exists, and CBS's tree is
+/// infinite; the joint search proves it at once instead of running to the deadline.
+#[test]
+fn a_swap_in_a_dead_end_is_proved_infeasible() {
+    let instance = Instance::new(
+        Grid::from_ascii("#####\n.....\n#####").unwrap(),
+        hand_made_agents(&[((0, 1), (4, 1)), ((4, 1), (0, 1))]),
+    )
+    .unwrap();
+    let options = Options::default().with_halt(Halt {
+        deadline: None,
+        max_expansions: Some(10_000),
+    });
+    let found = plan::solve(&instance, &options);
+    assert!(matches!(found, Err(PlanError::Infeasible)), "{found:?}");
 }

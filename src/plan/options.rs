@@ -132,6 +132,11 @@ pub struct Options {
     /// the fleet, which explores the product of far-apart clusters' alternatives. Ignored with
     /// `suboptimality` and when agents carry base constraints.
     pub independence: bool,
+    /// With `independence`: a merged group of at most three agents that CBS does not solve
+    /// within 64 CT nodes goes to joint-state A*, which is exact and proves it when they have
+    /// no plan (where CBS's tree may be infinite); CBS takes it back past half a million joint
+    /// states.
+    pub joint_search: bool,
     /// How the root finds the first paths (agents with base constraints always use the table).
     pub initial_paths: InitialPaths,
     /// `Some(n)`: once CBS has expanded `n` CT nodes without finishing, or has spent
@@ -182,6 +187,7 @@ impl Default for Options {
             corridor_reasoning: true,
             dependency_splitting: true,
             independence: true,
+            joint_search: true,
             initial_paths: InitialPaths::Table,
             incumbent_after: Some(DEFAULT_INCUMBENT_AFTER),
             bound_search: Some(DEFAULT_BOUND_SEARCH_CHUNK),
@@ -225,6 +231,7 @@ impl Options {
             corridor_reasoning: false,
             dependency_splitting: false,
             independence: false,
+            joint_search: false,
             initial_paths: InitialPaths::Table,
             incumbent_after: None,
             bound_search: None,

@@ -143,6 +143,8 @@ pub struct Stats {
     pub groups_merged: u64,
     /// See `groups_merged`.
     pub groups_cleared: u64,
+    /// Merged groups solved by joint-state search ([`crate::plan::Options::joint_search`]).
+    pub groups_joint: u64,
     /// See `groups_merged`.
     pub largest_group: usize,
     /// Seconds planning the root's paths.
@@ -198,6 +200,7 @@ impl Stats {
         self.dependency_splits += other.dependency_splits;
         self.groups_merged += other.groups_merged;
         self.groups_cleared += other.groups_cleared;
+        self.groups_joint += other.groups_joint;
         self.largest_group = self.largest_group.max(other.largest_group);
         self.root_s += other.root_s;
         self.low_level_s += other.low_level_s;

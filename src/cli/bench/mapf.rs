@@ -52,6 +52,9 @@ pub struct MapfArgs {
     /// Turn independence detection (groups of agents that do not meet planned apart) off.
     #[arg(long)]
     pub no_independence: bool,
+    /// Turn the joint-state search for merged groups of up to three agents off (CBS solves them).
+    #[arg(long)]
+    pub no_joint: bool,
     /// Turn the incumbent (an anytime plan CBS asks for after 64 CT nodes) off.
     #[arg(long)]
     pub no_incumbent: bool,
@@ -125,6 +128,7 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.corridor_reasoning &= !args.no_corridor;
     base.dependency_splitting &= !args.no_dependency;
     base.independence &= !args.no_independence;
+    base.joint_search &= !args.no_joint;
     if args.no_incumbent {
         base.incumbent_after = None;
     }

@@ -24,6 +24,7 @@ use super::conflict;
 use super::{Cbs, Outcome, record, tally};
 use crate::plan::constraints::Constraint;
 use crate::plan::hash::FxSet;
+use crate::plan::joint;
 use crate::plan::low_level::Path;
 use crate::plan::realtime::Anytime;
 use crate::plan::solution::ConflictTally;
@@ -32,6 +33,9 @@ use crate::plan::{Halt, HaltReason, Instance, Options, PlanError, Stats};
 /// CT nodes a group's search for other paths of the same cost, clear of another group's, may
 /// expand before the two groups merge instead.
 const AVOID_NODE_LIMIT: u64 = 64;
+
+/// CT nodes CBS may expand on a merged group of a few agents before the joint search takes it.
+const JOINT_AFTER: u64 = 64;
 
 /// What [`solve_by_groups`] found.
 pub(crate) enum Grouped {
@@ -92,7 +96,7 @@ fn detect<'a>(
     let mut groups: Vec<Group> = Vec::with_capacity(n);
     for agent in 0..n {
         let outcome = fleet
-            .solve_group(&[agent], None, &paths, stats)
+            .solve_group(&[agent], None, None, &paths, stats)
             .map_err(|e| halted_with(e, paths.iter().map(|p| p.cost).sum(), None))?;
         groups.push(Group {
             agents: vec![agent],
@@ -142,7 +146,13 @@ fn detect<'a>(
                 let group = &groups[moved];
                 let constraints = clear_of(instance, &groups[kept].agents, &paths);
                 let left = nodes_left(options, stats);
-                let found = fleet.solve_group(&group.agents, Some(constraints), &paths, stats);
+                let found = fleet.solve_group(
+                    &group.agents,
+                    Some(constraints),
+                    Some(AVOID_NODE_LIMIT),
+                    &paths,
+                    stats,
+                );
                 match found {
                     Ok(outcome) if outcome.lower_bound <= group.cost => {
                         for (&agent, path) in group.agents.iter().zip(outcome.paths) {
@@ -176,17 +186,23 @@ fn detect<'a>(
         }
         let mut agents = [groups[ga].agents.as_slice(), groups[gb].agents.as_slice()].concat();
         agents.sort_unstable();
+        let halted = |e| halted_with(e, others(&[ga, gb]), anytime.borrow().best_soc());
+        let few = options.joint_search && agents.len() <= joint::MAX_AGENTS;
         // Past half the fleet, the fleet's own search costs about as much as the group's and
         // spares the next merges' searches from scratch.
-        if 2 * agents.len() > n {
+        if !few && 2 * agents.len() > n {
             return Ok(Grouped::Joined);
         }
         let bound = groups[ga].cost + groups[gb].cost;
         stats.groups_merged += 1;
         stats.largest_group = stats.largest_group.max(agents.len());
-        let outcome = fleet
-            .solve_group(&agents, None, &paths, stats)
-            .map_err(|e| halted_with(e, others(&[ga, gb]), anytime.borrow().best_soc()))?;
+        let outcome = if few {
+            fleet.solve_few(&agents, &paths, stats).map_err(halted)?
+        } else {
+            fleet
+                .solve_group(&agents, None, None, &paths, stats)
+                .map_err(halted)?
+        };
         debug_assert!(outcome.lower_bound >= bound);
         for (&agent, path) in agents.iter().zip(outcome.paths) {
             paths[agent] = path;
@@ -312,21 +328,53 @@ struct Fleet<'s, 'a> {
 }
 
 impl Fleet<'_, '_> {
-    /// Solves `agents` optimally alone, avoiding where a tie allows the paths in `paths` of
-    /// everyone else; adds its statistics to `stats`. With `clear`, constraints that keep each
-    /// agent clear of another group, within [`AVOID_NODE_LIMIT`] CT nodes; without, asking the
-    /// fleet's anytime plan, restricted to `agents`, for incumbents.
-    fn solve_group(
+    /// A merged group of at most [`joint::MAX_AGENTS`] agents, solved optimally alone: by CBS
+    /// while it takes at most [`JOINT_AFTER`] CT nodes (its paths avoid the other groups' where
+    /// a tie allows, which the joint search cannot do), else by the joint search, and where
+    /// that would take too many states, by CBS to the end.
+    fn solve_few(
         &self,
         agents: &[usize],
-        clear: Option<Vec<Constraint>>,
         paths: &[Rc<Path>],
         stats: &mut Stats,
     ) -> Result<Outcome, PlanError> {
         let left = nodes_left(self.options, stats);
-        let max_expansions = match clear {
-            Some(_) => Some(left.map_or(AVOID_NODE_LIMIT, |l| l.min(AVOID_NODE_LIMIT))),
-            None => left,
+        match self.solve_group(agents, None, Some(JOINT_AFTER), paths, stats) {
+            // This search's own budget ran out, not the fleet's.
+            Err(PlanError::Halted {
+                reason: HaltReason::Expansions,
+                ..
+            }) if left.is_none_or(|l| l > JOINT_AFTER) => {}
+            found => return found,
+        }
+        match joint::solve(self.instance, agents, &self.options.halt)? {
+            Some(found) => {
+                stats.groups_joint += 1;
+                Ok(Outcome {
+                    lower_bound: found.iter().map(|p| p.cost).sum(),
+                    paths: found.into_iter().map(Rc::new).collect(),
+                })
+            }
+            None => self.solve_group(agents, None, None, paths, stats),
+        }
+    }
+
+    /// Solves `agents` optimally alone, avoiding where a tie allows the paths in `paths` of
+    /// everyone else, within `budget` CT nodes (and what the fleet's budget leaves); adds its
+    /// statistics to `stats`. With `clear`, constraints that keep each agent clear of another
+    /// group; without, asking the fleet's anytime plan, restricted to `agents`, for incumbents.
+    fn solve_group(
+        &self,
+        agents: &[usize],
+        clear: Option<Vec<Constraint>>,
+        budget: Option<u64>,
+        paths: &[Rc<Path>],
+        stats: &mut Stats,
+    ) -> Result<Outcome, PlanError> {
+        let left = nodes_left(self.options, stats);
+        let max_expansions = match (left, budget) {
+            (Some(l), Some(b)) => Some(l.min(b)),
+            (l, b) => l.or(b),
         };
         let options = Options {
             halt: Halt {
