@@ -347,11 +347,8 @@ fn door_case() -> impl Strategy<Value = Case> {
         })
 }
 
-/// Plain CBS with only rectangle reasoning, only corridor reasoning, each with conflict
-/// prioritisation (the MDD-classified path), or every technique on (with bidirectional A*
-/// initial paths, or the table's).
-/// The default options with CBS solving every merged group: the joint search would take the
-/// whole of these tiny cases, and the CBS techniques they test with it.
+/// The default options with CBS solving every merged group: the joint search would solve these
+/// tiny cases whole, and the CBS techniques under test would not run.
 fn cbs_defaults() -> Options {
     Options {
         joint_search: false,
@@ -359,6 +356,9 @@ fn cbs_defaults() -> Options {
     }
 }
 
+/// Plain CBS with only rectangle reasoning, only corridor reasoning, each with conflict
+/// prioritisation (the MDD-classified path), or every technique on (with bidirectional A*
+/// initial paths, or the table's).
 fn symmetry_options(which: usize) -> Options {
     let mut options = Options::plain();
     match which {
@@ -473,8 +473,8 @@ proptest! {
 
     #[test]
     fn default_options_are_optimal(case in case()) {
-        // Two or three agents: every conflict ends in a merged group of at most three agents,
-        // which the joint search solves exactly or proves unsolvable.
+        // Two or three agents: a conflict CBS does not settle quickly ends in a merged group of
+        // at most three, which the joint search solves exactly or proves unsolvable.
         check(&case, &Options::default(), 1.0, Budget::Exact)?;
     }
 
