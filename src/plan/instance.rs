@@ -231,6 +231,29 @@ fn reverse_dijkstra(grid: &Grid, goal: CellId) -> Vec<u32> {
     dist
 }
 
+/// A fixture the planning modules' unit tests share.
+#[cfg(test)]
+pub(crate) mod fixture {
+    use super::{Agent, Instance};
+    use crate::plan::{Cell, Grid};
+
+    /// A trip: start and goal, each `(x, y)`.
+    pub(crate) type Trip = ((u32, u32), (u32, u32));
+
+    /// Agents `a0`, `a1`, … on these trips, on the grid drawn by `rows` (a test's own map, so
+    /// a bad one is the test's bug: it panics).
+    pub(crate) fn instance(rows: &str, trips: &[Trip]) -> Instance {
+        let agents = trips
+            .iter()
+            .enumerate()
+            .map(|(i, &((sx, sy), (gx, gy)))| {
+                Agent::new(format!("a{i}"), Cell::new(sx, sy), Cell::new(gx, gy))
+            })
+            .collect();
+        Instance::new(Grid::from_ascii(rows).unwrap(), agents).unwrap()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

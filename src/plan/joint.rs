@@ -231,19 +231,8 @@ fn paths_to(instance: &Instance, agents: &[usize], nodes: &[Node], id: u32) -> V
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plan::instance::fixture::instance;
     use crate::plan::{Agent, Cell, Grid};
-
-    /// Agents from `(0, 0)`-style start and goal cells on the grid drawn by `rows`.
-    fn instance(rows: &str, trips: &[[u32; 4]]) -> Instance {
-        let agents = trips
-            .iter()
-            .enumerate()
-            .map(|(i, &[sx, sy, gx, gy])| {
-                Agent::new(format!("a{i}"), Cell::new(sx, sy), Cell::new(gx, gy))
-            })
-            .collect();
-        Instance::new(Grid::from_ascii(rows).unwrap(), agents).unwrap()
-    }
 
     fn no_halt() -> Halt {
         Halt {
@@ -268,7 +257,7 @@ mod tests {
     #[test]
     fn two_agents_pass_at_a_side_pocket() {
         // a steps into the pocket at (1, 1) and out behind b: 3 + 2 for a, 3 for b.
-        let inst = instance("....\n#.##", &[[0, 0, 3, 0], [3, 0, 0, 0]]);
+        let inst = instance("....\n#.##", &[((0, 0), (3, 0)), ((3, 0), (0, 0))]);
         assert_eq!(soc(&inst, &[0, 1]), 8);
     }
 
@@ -290,7 +279,7 @@ mod tests {
 
     #[test]
     fn a_swap_in_a_dead_end_is_infeasible() {
-        let inst = instance("...", &[[0, 0, 2, 0], [2, 0, 0, 0]]);
+        let inst = instance("...", &[((0, 0), (2, 0)), ((2, 0), (0, 0))]);
         assert!(matches!(
             solve(&inst, &[0, 1], &no_halt()),
             Err(PlanError::Infeasible)

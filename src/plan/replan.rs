@@ -755,20 +755,7 @@ mod tests {
     use crate::plan::{self, Halt, Options};
     use proptest::prelude::*;
 
-    /// An agent's `((start x, y), (goal x, y))`.
-    type Trip = ((u32, u32), (u32, u32));
-
-    fn instance(map: &str, agents: &[Trip]) -> Instance {
-        let grid = Grid::from_ascii(map).unwrap();
-        let agents = agents
-            .iter()
-            .enumerate()
-            .map(|(k, &((sx, sy), (gx, gy)))| {
-                Agent::new(format!("m{k}"), Cell::new(sx, sy), Cell::new(gx, gy))
-            })
-            .collect();
-        Instance::new(grid, agents).unwrap()
-    }
+    use crate::plan::instance::fixture::instance;
 
     fn solved(instance: &Instance) -> Vec<Vec<Cell>> {
         plan::solve(instance, &Options::default()).unwrap().paths

@@ -436,21 +436,8 @@ fn halted_with(error: PlanError, others: u64, upper_bound: Option<u64>) -> PlanE
 
 #[cfg(test)]
 mod tests {
-    use crate::plan::{self, Agent, Cell, Grid, Instance, Options};
-
-    /// A trip: start and goal, each `(x, y)`.
-    type Trip = ((u32, u32), (u32, u32));
-
-    fn instance(rows: &str, trips: &[Trip]) -> Instance {
-        let agents = trips
-            .iter()
-            .enumerate()
-            .map(|(i, &((sx, sy), (gx, gy)))| {
-                Agent::new(format!("a{i}"), Cell::new(sx, sy), Cell::new(gx, gy))
-            })
-            .collect();
-        Instance::new(Grid::from_ascii(rows).unwrap(), agents).unwrap()
-    }
+    use crate::plan::instance::fixture::instance;
+    use crate::plan::{self, Instance, Options};
 
     /// Two head-on pairs in rooms joined by a long corridor: each pair must give way inside its
     /// own room, and neither pair comes near the other.

@@ -261,20 +261,8 @@ pub(super) fn path_cost(instance: &Instance, agent: usize, path: &[CellId]) -> u
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::{Agent, Cell, Grid};
-
-    type Trip = ((u32, u32), (u32, u32));
-
-    fn instance(ascii: &str, agents: &[Trip]) -> Instance {
-        let agents = agents
-            .iter()
-            .enumerate()
-            .map(|(i, &(s, g))| {
-                Agent::new(format!("a{i}"), Cell::new(s.0, s.1), Cell::new(g.0, g.1))
-            })
-            .collect();
-        Instance::new(Grid::from_ascii(ascii).unwrap(), agents).unwrap()
-    }
+    use crate::plan::Cell;
+    use crate::plan::instance::fixture::instance;
 
     #[test]
     fn waits_for_a_reserved_agent_and_never_swaps() {

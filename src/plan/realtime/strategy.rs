@@ -332,20 +332,11 @@ fn lower_cost_first(instance: &Instance) -> Order {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::{Agent, Cell, Grid};
+    use crate::plan::instance::fixture::{self, Trip};
 
-    type Trip = ((u32, u32), (u32, u32));
-
+    /// The trips on an open 5 × 5 grid.
     fn instance(agents: &[Trip]) -> Instance {
-        let grid = Grid::from_ascii(".....\n.....\n.....\n.....\n.....").unwrap();
-        let agents = agents
-            .iter()
-            .enumerate()
-            .map(|(i, &(s, g))| {
-                Agent::new(format!("a{i}"), Cell::new(s.0, s.1), Cell::new(g.0, g.1))
-            })
-            .collect();
-        Instance::new(grid, agents).unwrap()
+        fixture::instance(".....\n.....\n.....\n.....\n.....", agents)
     }
 
     #[test]
