@@ -516,7 +516,17 @@ proptest! {
     // spend the budget on weighted cases, where the bound rises a unit at a time.
     #[test]
     fn focal_search_stays_within_its_bound(case in case(), w in prop_oneof![Just(1.05), Just(1.5)]) {
-        check(&case, &Options::default().with_suboptimality(w), w, focal_budget(w))?;
+        check(&case, &cbs_defaults().with_suboptimality(w), w, focal_budget(w))?;
+    }
+
+    // These cases have two or three agents: where focal search does not finish, the joint
+    // search does, so the default options must solve every case or prove it unsolvable.
+    #[test]
+    fn default_focal_options_are_exact_on_three_agents(
+        case in case(),
+        w in prop_oneof![Just(1.05), Just(1.5)],
+    ) {
+        check(&case, &Options::default().with_suboptimality(w), w, Budget::Exact)?;
     }
 
     // The incumbent taken before the first expansion: CBS may only return it once its lower
@@ -533,7 +543,7 @@ proptest! {
         case in case(),
         w in prop_oneof![Just(1.05), Just(1.5)],
     ) {
-        let options = Options { incumbent_after: Some(0), ..Options::default() };
+        let options = Options { incumbent_after: Some(0), ..cbs_defaults() };
         check(&case, &options.with_suboptimality(w), w, focal_budget(w))?;
     }
 
@@ -548,7 +558,7 @@ proptest! {
         let options = Options {
             incumbent_after: Some(0),
             bound_search: Some(1),
-            ..Options::default()
+            ..cbs_defaults()
         };
         check(&case, &options.with_suboptimality(w), w, focal_budget(w))?;
     }
@@ -600,7 +610,7 @@ proptest! {
     fn focal_search_with_symmetry_stays_within_its_bound(case in shaped_case()) {
         check(
             &case,
-            &Options::default().with_suboptimality(1.5),
+            &cbs_defaults().with_suboptimality(1.5),
             1.5,
             Budget::MayHalt,
         )?;
@@ -829,4 +839,34 @@ fn a_swap_in_a_dead_end_is_proved_infeasible() {
     });
     let found = plan::solve(&instance, &options);
     assert!(matches!(found, Err(PlanError::Infeasible)), "{found:?}");
+}
+
+/// The middle agent's goal lies in the corridor the two others cross in opposite directions,
+/// with weights 1 to 5: focal search at `w = 1.5` raises its bound a cost unit at a time and
+/// was still open after 2 000 CT nodes (bound 35, optimum 42; found by a soak of the property
+/// tests above with seed 23). Three agents are few enough for the joint search.
+#[test]
+fn focal_search_hands_three_agents_it_cannot_finish_to_the_joint_search() {
+    let costs = [1, 3, 0, 1, 2, 5, 1, 1]
+        .map(|c| (c > 0).then_some(c))
+        .to_vec();
+    let agents = hand_made_agents(&[((0, 0), (3, 1)), ((1, 0), (2, 1)), ((3, 0), (1, 1))]);
+    let optimum = brute_force(4, 2, &costs, &agents).unwrap();
+    let instance = Instance::new(Grid::new(4, 2, costs).unwrap(), agents).unwrap();
+    let options = Options::default().with_suboptimality(1.5).with_halt(Halt {
+        deadline: None,
+        max_expansions: Some(2_000),
+    });
+    let plan = plan::solve(&instance, &options).unwrap();
+    assert_eq!(
+        plan::validate(&instance, &plan.paths).unwrap().soc,
+        plan.soc
+    );
+    assert!(
+        plan.soc as f64 <= 1.5 * optimum as f64,
+        "{} against {optimum}",
+        plan.soc
+    );
+    assert!(plan.lower_bound <= optimum && plan.soc as f64 <= 1.5 * plan.lower_bound as f64);
+    assert_eq!(plan.stats.groups_joint, 1, "{:?}", plan.stats);
 }

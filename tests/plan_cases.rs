@@ -12,6 +12,16 @@ fn c(x: u32, y: u32) -> Cell {
     Cell::new(x, y)
 }
 
+/// Focal search itself at `w`: the default options would hand a case of up to three agents
+/// it does not finish within 64 CT nodes to the joint search.
+fn focal_cbs(w: f64) -> Options {
+    Options {
+        joint_search: false,
+        ..Options::default()
+    }
+    .with_suboptimality(w)
+}
+
 fn every_option() -> Vec<(&'static str, Options)> {
     let mut list = vec![("default", Options::default()), ("plain", Options::plain())];
     for (name, h) in [
@@ -68,7 +78,7 @@ fn check(map: &str, agents: &[Task], expected_soc: u64) {
             "{name}"
         );
     }
-    let plan = plan::solve(&instance, &Options::default().with_suboptimality(1.3)).unwrap();
+    let plan = plan::solve(&instance, &focal_cbs(1.3)).unwrap();
     assert!(plan.soc as f64 <= 1.3 * plan.lower_bound as f64 && plan.lower_bound <= expected_soc);
     plan::validate(&instance, &plan.paths).unwrap();
 }
@@ -218,7 +228,7 @@ fn an_agent_may_leave_its_goal_to_make_way() {
     ];
     let instance = Instance::new(grid, agents).unwrap();
     for w in [1.1, 1.5, 2.0] {
-        let plan = plan::solve(&instance, &Options::default().with_suboptimality(w)).unwrap();
+        let plan = plan::solve(&instance, &focal_cbs(w)).unwrap();
         assert!(plan.lower_bound <= 8 && plan.soc as f64 <= w * plan.lower_bound as f64);
         assert_eq!(
             plan::validate(&instance, &plan.paths).unwrap().soc,

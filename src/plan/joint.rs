@@ -32,6 +32,11 @@ pub(crate) const MAX_AGENTS: usize = 3;
 /// agents' cells, is the better bet.
 pub(crate) const MAX_STATES: usize = 1 << 19;
 
+/// CT nodes CBS may expand on at most [`MAX_AGENTS`] agents before the joint search takes
+/// them: most such searches finish within a few nodes, and CBS's paths can break ties (by the
+/// other agents' paths, by focal search's count of conflicts) where the joint search cannot.
+pub(crate) const CBS_NODES_FIRST: u64 = 64;
+
 /// How often (in expansions) the deadline is read.
 const CLOCK_EVERY: usize = 1 << 10;
 

@@ -144,7 +144,6 @@ pub(crate) fn solve_constrained(
     base: Vec<Vec<Constraint>>,
 ) -> Result<Plan, PlanError> {
     let started = Instant::now();
-    let agents: Vec<usize> = (0..instance.n_agents()).collect();
     let unconstrained = base.iter().all(Vec::is_empty);
     let (mut grouped, mut grouped_bound, mut fleet_options) = (Stats::default(), 0, None);
     if options.independence
@@ -162,6 +161,66 @@ pub(crate) fn solve_constrained(
         }
     }
     let options = fleet_options.as_ref().unwrap_or(options);
+    let few = (1..=joint::MAX_AGENTS).contains(&instance.n_agents());
+    if few && options.suboptimality.is_some() && options.joint_search && unconstrained {
+        return solve_few_focal(instance, options, started);
+    }
+    search_fleet(instance, options, base, (grouped, grouped_bound), started)
+}
+
+/// Focal mode on at most [`joint::MAX_AGENTS`] agents: focal CBS while it takes at most
+/// [`joint::CBS_NODES_FIRST`] CT nodes, else the joint search, whose optimal plan is within any
+/// `w` (on weighted corridors focal search's bound can rise a cost unit per split), and where
+/// that would take too many states, focal CBS to the end.
+fn solve_few_focal(
+    instance: &Instance,
+    options: &Options,
+    started: Instant,
+) -> Result<Plan, PlanError> {
+    let n = instance.n_agents();
+    let left = options.halt.max_expansions;
+    let first = options.clone().with_halt(Halt {
+        max_expansions: Some(
+            left.map_or(joint::CBS_NODES_FIRST, |l| l.min(joint::CBS_NODES_FIRST)),
+        ),
+        ..options.halt
+    });
+    let none = vec![Vec::new(); n];
+    let mut stats = match search_fleet(instance, &first, none.clone(), Default::default(), started)
+    {
+        // This search's own budget ran out, not the caller's.
+        Err(PlanError::Halted {
+            reason: HaltReason::Expansions,
+            stats,
+            ..
+        }) if left.is_none_or(|l| l > joint::CBS_NODES_FIRST) => stats.map(|s| *s),
+        found => return found,
+    }
+    .unwrap_or_default();
+    let agents: Vec<usize> = (0..n).collect();
+    match joint::solve(instance, &agents, &options.halt)? {
+        Some(found) => {
+            stats.groups_joint += 1;
+            stats.total_s = started.elapsed().as_secs_f64();
+            let found: Vec<Rc<low_level::Path>> = found.into_iter().map(Rc::new).collect();
+            let optimum = found.iter().map(|p| p.cost).sum();
+            Ok(plan_of(instance, options, &found, optimum, stats))
+        }
+        None => search_fleet(instance, options, none, Default::default(), started),
+    }
+}
+
+/// The fleet's constraint tree, after independence detection left it `grouped`: what the
+/// groups' searches did and the lower bound they showed.
+fn search_fleet(
+    instance: &Instance,
+    options: &Options,
+    base: Vec<Vec<Constraint>>,
+    (grouped, grouped_bound): (Stats, u64),
+    started: Instant,
+) -> Result<Plan, PlanError> {
+    let agents: Vec<usize> = (0..instance.n_agents()).collect();
+    let unconstrained = base.iter().all(Vec::is_empty);
     // Focal mode: an optimal search beside it may prove an incumbent within `w` sooner than
     // focal search's own bound does. The two share the memory limit.
     let focal = options.suboptimality.is_some()

@@ -135,7 +135,8 @@ pub struct Options {
     /// With `independence`: a merged group of at most three agents that CBS does not solve
     /// within 64 CT nodes goes to joint-state A*, which is exact and proves it when they have
     /// no plan (where CBS's tree may be infinite); CBS takes it back past half a million joint
-    /// states.
+    /// states. With `suboptimality`, the same for an instance of at most three agents: the
+    /// joint search's optimal plan is within any `w`.
     pub joint_search: bool,
     /// How the root finds the first paths (agents with base constraints always use the table).
     pub initial_paths: InitialPaths,

@@ -34,9 +34,6 @@ use crate::plan::{Halt, HaltReason, Instance, Options, PlanError, Stats};
 /// expand before the two groups merge instead.
 const AVOID_NODE_LIMIT: u64 = 64;
 
-/// CT nodes CBS may expand on a merged group of a few agents before the joint search takes it.
-const JOINT_AFTER: u64 = 64;
-
 /// What [`solve_by_groups`] found.
 pub(crate) enum Grouped {
     /// No two groups conflict: an optimal plan, one path per instance agent.
@@ -329,9 +326,9 @@ struct Fleet<'s, 'a> {
 
 impl Fleet<'_, '_> {
     /// A merged group of at most [`joint::MAX_AGENTS`] agents, solved optimally alone: by CBS
-    /// while it takes at most [`JOINT_AFTER`] CT nodes (its paths avoid the other groups' where
-    /// a tie allows, which the joint search cannot do), else by the joint search, and where
-    /// that would take too many states, by CBS to the end.
+    /// while it takes at most [`joint::CBS_NODES_FIRST`] CT nodes (its paths avoid the other
+    /// groups' where a tie allows, which the joint search cannot do), else by the joint
+    /// search, and where that would take too many states, by CBS to the end.
     fn solve_few(
         &self,
         agents: &[usize],
@@ -339,12 +336,12 @@ impl Fleet<'_, '_> {
         stats: &mut Stats,
     ) -> Result<Outcome, PlanError> {
         let left = nodes_left(self.options, stats);
-        match self.solve_group(agents, None, Some(JOINT_AFTER), paths, stats) {
+        match self.solve_group(agents, None, Some(joint::CBS_NODES_FIRST), paths, stats) {
             // This search's own budget ran out, not the fleet's.
             Err(PlanError::Halted {
                 reason: HaltReason::Expansions,
                 ..
-            }) if left.is_none_or(|l| l > JOINT_AFTER) => {}
+            }) if left.is_none_or(|l| l > joint::CBS_NODES_FIRST) => {}
             found => return found,
         }
         match joint::solve(self.instance, agents, &self.options.halt)? {
