@@ -186,19 +186,28 @@ fn solve_few_focal(
         ..options.halt
     });
     let none = vec![Vec::new(); n];
-    let mut stats = match search_fleet(instance, &first, none.clone(), Default::default(), started)
-    {
-        // This search's own budget ran out, not the caller's.
-        Err(PlanError::Halted {
-            reason: HaltReason::Expansions,
-            stats,
-            ..
-        }) if left.is_none_or(|l| l > joint::CBS_NODES_FIRST) => stats.map(|s| *s),
-        found => return found,
-    }
-    .unwrap_or_default();
+    let (mut stats, cbs_bound, upper_bound) =
+        match search_fleet(instance, &first, none.clone(), Default::default(), started) {
+            // This search's own budget ran out, not the caller's.
+            Err(PlanError::Halted {
+                reason: HaltReason::Expansions,
+                lower_bound,
+                upper_bound,
+                stats,
+                ..
+            }) if left.is_none_or(|l| l > joint::CBS_NODES_FIRST) => (
+                stats.map(|s| *s).unwrap_or_default(),
+                lower_bound,
+                upper_bound,
+            ),
+            found => return found,
+        };
     let agents: Vec<usize> = (0..n).collect();
-    match joint::solve(instance, &agents, &options.halt)? {
+    // The joint search halts only at the deadline, and says neither how long the whole took
+    // nor what CBS found before it.
+    let found = joint::solve(instance, &agents, &options.halt)
+        .map_err(|e| halted_whole(e, (cbs_bound, upper_bound), started, &stats))?;
+    match found {
         Some(found) => {
             stats.groups_joint += 1;
             stats.total_s = started.elapsed().as_secs_f64();
@@ -257,21 +266,8 @@ fn search_fleet(
     let outcome = search.run();
     (search.stats.bound_nodes, search.stats.bound_s) = bound_stats.get();
     search.stats.absorb(&grouped);
-    let outcome = outcome.map_err(|e| match e {
-        PlanError::Halted {
-            reason,
-            lower_bound,
-            upper_bound,
-            ..
-        } => PlanError::Halted {
-            reason,
-            lower_bound: lower_bound.max(grouped_bound),
-            upper_bound,
-            runtime_s: started.elapsed().as_secs_f64(),
-            stats: Some(Box::new(search.stats.clone())),
-        },
-        other => other,
-    })?;
+    let outcome =
+        outcome.map_err(|e| halted_whole(e, (grouped_bound, None), started, &search.stats))?;
     let mut found = outcome.paths;
     let proven = found.iter().map(|p| p.cost).sum::<u64>() <= outcome.lower_bound;
     if options.suboptimality.is_some() && options.polish_iterations > 0 && unconstrained && !proven
@@ -289,6 +285,32 @@ fn search_fleet(
         outcome.lower_bound,
         search.stats,
     ))
+}
+
+/// `error`, when a halt, as the halt of the whole [`solve`]: its bounds at least as good as
+/// `known` (a lower bound, a plan's cost) from an earlier search, with the time since `started`
+/// and `stats`.
+fn halted_whole(
+    error: PlanError,
+    known: (u64, Option<u64>),
+    started: Instant,
+    stats: &Stats,
+) -> PlanError {
+    match error {
+        PlanError::Halted {
+            reason,
+            lower_bound,
+            upper_bound,
+            ..
+        } => PlanError::Halted {
+            reason,
+            lower_bound: lower_bound.max(known.0),
+            upper_bound: upper_bound.into_iter().chain(known.1).min(),
+            runtime_s: started.elapsed().as_secs_f64(),
+            stats: Some(Box::new(stats.clone())),
+        },
+        other => other,
+    }
 }
 
 /// What independence detection leaves to the fleet's search.
