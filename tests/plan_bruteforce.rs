@@ -573,11 +573,28 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
+    // The joint search off, so that CBS with triples runs to the end (a merged group of four
+    // would go to the joint search after 64 CT nodes).
     #[test]
     fn four_agents_are_optimal_with_triples(
         case in case_of(3..=4, 2..=3, 4..=4).prop_map(with_open_ends)
     ) {
-        check(&case, &Options::default(), 1.0, Budget::MayHalt)?;
+        check(&case, &cbs_defaults(), 1.0, Budget::MayHalt)?;
+    }
+
+    // Four agents are few enough for the joint search, in both modes: the default options must
+    // solve every case or prove it unsolvable.
+    #[test]
+    fn default_options_are_exact_on_four_agents(
+        case in case_of(3..=4, 2..=3, 4..=4).prop_map(with_open_ends),
+        w in prop_oneof![Just(1.0), Just(1.5)],
+    ) {
+        let options = if w > 1.0 {
+            Options::default().with_suboptimality(w)
+        } else {
+            Options::default()
+        };
+        check(&case, &options, w, Budget::Exact)?;
     }
 }
 
@@ -811,17 +828,43 @@ fn a_weighted_pair_cbs_cannot_finish_is_solved_jointly() {
         },
         Agent::new("a1", Cell::new(2, 1), Cell::new(1, 2)),
     ];
-    let optimum = brute_force(4, 3, &costs, &agents).unwrap();
-    let instance = Instance::new(Grid::new(4, 3, costs).unwrap(), agents).unwrap();
-    let options = Options::default().with_halt(Halt {
+    assert_solved_jointly(4, 3, costs, agents, None);
+}
+
+/// Solves the case within 2 000 CT nodes with the default options (focal search at `w` when
+/// given) and checks the plan against the brute force, and that the joint search made it.
+fn assert_solved_jointly(
+    width: u32,
+    height: u32,
+    costs: Vec<Option<u32>>,
+    agents: Vec<Agent>,
+    w: Option<f64>,
+) {
+    let optimum = brute_force(width, height, &costs, &agents).unwrap();
+    let instance = Instance::new(Grid::new(width, height, costs).unwrap(), agents).unwrap();
+    let options = match w {
+        Some(w) => Options::default().with_suboptimality(w),
+        None => Options::default(),
+    };
+    let options = options.with_halt(Halt {
         deadline: None,
         max_expansions: Some(2_000),
     });
     let plan = plan::solve(&instance, &options).unwrap();
-    assert_eq!(plan.soc, optimum);
-    assert!(plan.is_optimal);
-    assert_eq!(plan::validate(&instance, &plan.paths).unwrap().soc, optimum);
-    assert_eq!(plan.stats.groups_joint, 1, "{:?}", plan.stats);
+    assert_eq!(
+        plan::validate(&instance, &plan.paths).unwrap().soc,
+        plan.soc
+    );
+    let w = w.unwrap_or(1.0);
+    assert!(
+        plan.soc as f64 <= w * optimum as f64,
+        "{} against {optimum}",
+        plan.soc
+    );
+    assert!(plan.lower_bound <= optimum && plan.soc as f64 <= w * plan.lower_bound as f64);
+    // Optimal mode must say so; its soc ≤ 1 × the optimum above makes it the optimum.
+    assert!(plan.is_optimal || w > 1.0);
+    assert!(plan.stats.groups_joint >= 1, "{:?}", plan.stats);
 }
 
 /// Two agents that must swap ends of a dead-end corridor: no plan exists, and CBS's tree is
@@ -851,22 +894,45 @@ fn focal_search_hands_three_agents_it_cannot_finish_to_the_joint_search() {
         .map(|c| (c > 0).then_some(c))
         .to_vec();
     let agents = hand_made_agents(&[((0, 0), (3, 1)), ((1, 0), (2, 1)), ((3, 0), (1, 1))]);
-    let optimum = brute_force(4, 2, &costs, &agents).unwrap();
-    let instance = Instance::new(Grid::new(4, 2, costs).unwrap(), agents).unwrap();
-    let options = Options::default().with_suboptimality(1.5).with_halt(Halt {
-        deadline: None,
-        max_expansions: Some(2_000),
-    });
-    let plan = plan::solve(&instance, &options).unwrap();
-    assert_eq!(
-        plan::validate(&instance, &plan.paths).unwrap().soc,
-        plan.soc
-    );
-    assert!(
-        plan.soc as f64 <= 1.5 * optimum as f64,
-        "{} against {optimum}",
-        plan.soc
-    );
-    assert!(plan.lower_bound <= optimum && plan.soc as f64 <= 1.5 * plan.lower_bound as f64);
-    assert_eq!(plan.stats.groups_joint, 1, "{:?}", plan.stats);
+    assert_solved_jointly(4, 2, costs, agents, Some(1.5));
+}
+
+/// Four agents on a 4 × 2 grid with weights 1 to 5 and priorities 1 to 3, crossing in pairs:
+/// the fleet's CBS, after independence detection merged three of them, was still open after
+/// 2 000 CT nodes (bound 80, plan 88, optimum 84; found by counting halts over 5 000 random
+/// four-agent cases, 17 of the 4 954 solvable ones). Four agents are few enough for the joint
+/// search.
+#[test]
+fn a_weighted_group_of_four_cbs_cannot_finish_is_solved_jointly() {
+    let costs = [1, 5, 2, 5, 4, 5, 4, 1].map(Some).to_vec();
+    let agents: Vec<Agent> = hand_made_agents(&[
+        ((0, 0), (3, 1)),
+        ((1, 0), (2, 1)),
+        ((2, 0), (1, 1)),
+        ((3, 0), (0, 1)),
+    ])
+    .into_iter()
+    .zip([1, 3, 2, 1])
+    .map(|(agent, priority)| Agent { priority, ..agent })
+    .collect();
+    assert_solved_jointly(4, 2, costs, agents, None);
+}
+
+/// Four agents with uniform costs on a 4 × 3 grid with two walls: two come down the right-hand
+/// column and go west along the bottom row while a third goes east along it, and the one pocket
+/// where they could pass, (1, 1), is the fourth's goal. Focal search at `w = 1.5` was still
+/// open after 2 000 CT nodes (bound 26, LNS's plan at 60, optimum 28; found by the same count,
+/// 14 of 4 954 cases at `w = 1.5`).
+#[test]
+fn focal_search_hands_four_agents_it_cannot_finish_to_the_joint_search() {
+    let costs = [1, 0, 1, 1, 1, 1, 0, 1, 1, 1, 1, 1]
+        .map(|c| (c > 0).then_some(c))
+        .to_vec();
+    let agents = hand_made_agents(&[
+        ((0, 0), (3, 2)),
+        ((2, 0), (1, 2)),
+        ((3, 0), (0, 2)),
+        ((0, 1), (1, 1)),
+    ]);
+    assert_solved_jointly(4, 3, costs, agents, Some(1.5));
 }

@@ -5,7 +5,7 @@
 //! unit per split and may need tens of thousands of CT nodes for two agents on a 4 × 3 grid;
 //! where the agents cannot get past each other at all (a swap at the end of a dead end) its
 //! tree is infinite and it runs to the deadline. A search over the agents' joint states, when
-//! there are two or three of them, settles both: it ends with the optimum or with the proof that
+//! there are two to four of them, settles both: it ends with the optimum or with the proof that
 //! none exists.
 //!
 //! The state is every agent's cell and which agents have made their final arrival (a free,
@@ -24,8 +24,11 @@ use super::low_level::Path;
 use super::{Halt, HaltReason, Instance, PlanError};
 
 /// The most agents a joint search takes: each step tries every combination of their moves (up
-/// to 5^3 = 125), and the reachable states grow as the number of cells to that power.
-pub(crate) const MAX_AGENTS: usize = 3;
+/// to 5^4 = 625), and the reachable states grow as the number of cells to that power. Four,
+/// because on tiny weighted grids CBS cannot finish some groups of four either (17 of 4 954
+/// solvable random cases within 2 000 CT nodes); on a large map, where [`MAX_STATES`] can be
+/// too few for four, the search gives up within a fraction of a second.
+pub(crate) const MAX_AGENTS: usize = 4;
 
 /// Joint states a search may store before it gives up (about 80 bytes each with their table
 /// and queue entries, so some 40 MB): beyond this CBS, which does not store the product of the

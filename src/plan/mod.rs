@@ -10,7 +10,7 @@
 //! Where things live: `grid.rs` ([`Grid`], [`Cell`]), `instance.rs` ([`Instance`] and the
 //! distance tables), `constraints.rs`, `low_level.rs` (space-time A* and its focal variant),
 //! `cbs/` (the high level and one file per technique), `joint.rs` (joint-state A* for a
-//! merged group of up to three agents), `bidirectional.rs` (the paper's
+//! merged group of up to four agents), `bidirectional.rs` (the paper's
 //! bidirectional A* for the initial paths), [`validate`] (the independent checker),
 //! [`movingai`] (benchmark files), [`replan`] (emergencies: replanning from the fleet's state at a time step), `options.rs` ([`Options`], [`Halt`]), `site.rs` ([`site_instance`]: a site grid and fleet
 //! as a planning problem), `solution.rs` ([`Plan`],

@@ -132,10 +132,10 @@ pub struct Options {
     /// the fleet, which explores the product of far-apart clusters' alternatives. Ignored with
     /// `suboptimality` and when agents carry base constraints.
     pub independence: bool,
-    /// With `independence`: a merged group of at most three agents that CBS does not solve
+    /// With `independence`: a merged group of at most four agents that CBS does not solve
     /// within 64 CT nodes goes to joint-state A*, which is exact and proves it when they have
     /// no plan (where CBS's tree may be infinite); CBS takes it back past half a million joint
-    /// states. With `suboptimality`, the same for an instance of at most three agents: the
+    /// states. With `suboptimality`, the same for an instance of at most four agents: the
     /// joint search's optimal plan is within any `w`.
     pub joint_search: bool,
     /// How the root finds the first paths (agents with base constraints always use the table).

@@ -143,7 +143,7 @@ pub struct Stats {
     pub groups_merged: u64,
     /// See `groups_merged`.
     pub groups_cleared: u64,
-    /// Merged groups, or in focal mode a whole instance of up to three agents, solved by
+    /// Merged groups, or in focal mode a whole instance of up to four agents, solved by
     /// joint-state search ([`crate::plan::Options::joint_search`]).
     pub groups_joint: u64,
     /// See `groups_merged`.

@@ -52,7 +52,7 @@ pub struct MapfArgs {
     /// Turn independence detection (groups of agents that do not meet planned apart) off.
     #[arg(long)]
     pub no_independence: bool,
-    /// Turn the joint-state search for merged groups of up to three agents off (CBS solves them).
+    /// Turn the joint-state search for merged groups of up to four agents off (CBS solves them).
     #[arg(long)]
     pub no_joint: bool,
     /// Turn the incumbent (an anytime plan CBS asks for after 64 CT nodes) off.
