@@ -919,10 +919,10 @@ fn a_weighted_group_of_four_cbs_cannot_finish_is_solved_jointly() {
 }
 
 /// Four agents with uniform costs on a 4 × 3 grid with two walls: two come down the right-hand
-/// column and go west along the bottom row while a third goes east along it, and the one pocket
-/// where they could pass, (1, 1), is the fourth's goal. Focal search at `w = 1.5` was still
-/// open after 2 000 CT nodes (bound 26, LNS's plan at 60, optimum 28; found by the same count,
-/// 14 of 4 954 cases at `w = 1.5`).
+/// column and go west along the bottom row while a third goes east along it, and the fourth's
+/// goal, (1, 1), lies beside that row. Focal search at `w = 1.5` was still open after 2 000 CT
+/// nodes (bound 26, LNS's plan at 60, optimum 28; found by the same count, 14 of 4 954 cases
+/// at `w = 1.5`).
 #[test]
 fn focal_search_hands_four_agents_it_cannot_finish_to_the_joint_search() {
     let costs = [1, 0, 1, 1, 1, 1, 0, 1, 1, 1, 1, 1]
