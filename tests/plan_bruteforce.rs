@@ -347,6 +347,15 @@ fn door_case() -> impl Strategy<Value = Case> {
         })
 }
 
+/// The default options, optimal at `w = 1` and focal search above it.
+fn default_options_at(w: f64) -> Options {
+    if w > 1.0 {
+        Options::default().with_suboptimality(w)
+    } else {
+        Options::default()
+    }
+}
+
 /// The default options with CBS solving every merged group: the joint search would solve these
 /// tiny cases whole, and the CBS techniques under test would not run.
 fn cbs_defaults() -> Options {
@@ -589,12 +598,7 @@ proptest! {
         case in case_of(3..=4, 2..=3, 4..=4).prop_map(with_open_ends),
         w in prop_oneof![Just(1.0), Just(1.5)],
     ) {
-        let options = if w > 1.0 {
-            Options::default().with_suboptimality(w)
-        } else {
-            Options::default()
-        };
-        check(&case, &options, w, Budget::Exact)?;
+        check(&case, &default_options_at(w), w, Budget::Exact)?;
     }
 }
 
@@ -828,25 +832,21 @@ fn a_weighted_pair_cbs_cannot_finish_is_solved_jointly() {
         },
         Agent::new("a1", Cell::new(2, 1), Cell::new(1, 2)),
     ];
-    assert_solved_jointly(4, 3, costs, agents, None);
+    assert_solved_jointly(4, 3, costs, agents, 1.0);
 }
 
-/// Solves the case within 2 000 CT nodes with the default options (focal search at `w` when
-/// given) and checks the plan against the brute force, and that the joint search made it.
+/// Solves the case within 2 000 CT nodes with [`default_options_at`] `w` and checks the plan
+/// against the brute force, and that the joint search made it.
 fn assert_solved_jointly(
     width: u32,
     height: u32,
     costs: Vec<Option<u32>>,
     agents: Vec<Agent>,
-    w: Option<f64>,
+    w: f64,
 ) {
     let optimum = brute_force(width, height, &costs, &agents).unwrap();
     let instance = Instance::new(Grid::new(width, height, costs).unwrap(), agents).unwrap();
-    let options = match w {
-        Some(w) => Options::default().with_suboptimality(w),
-        None => Options::default(),
-    };
-    let options = options.with_halt(Halt {
+    let options = default_options_at(w).with_halt(Halt {
         deadline: None,
         max_expansions: Some(2_000),
     });
@@ -855,7 +855,6 @@ fn assert_solved_jointly(
         plan::validate(&instance, &plan.paths).unwrap().soc,
         plan.soc
     );
-    let w = w.unwrap_or(1.0);
     assert!(
         plan.soc as f64 <= w * optimum as f64,
         "{} against {optimum}",
@@ -894,7 +893,7 @@ fn focal_search_hands_three_agents_it_cannot_finish_to_the_joint_search() {
         .map(|c| (c > 0).then_some(c))
         .to_vec();
     let agents = hand_made_agents(&[((0, 0), (3, 1)), ((1, 0), (2, 1)), ((3, 0), (1, 1))]);
-    assert_solved_jointly(4, 2, costs, agents, Some(1.5));
+    assert_solved_jointly(4, 2, costs, agents, 1.5);
 }
 
 /// Four agents on a 4 × 2 grid with weights 1 to 5 and priorities 1 to 3, crossing in pairs:
@@ -915,7 +914,7 @@ fn a_weighted_group_of_four_cbs_cannot_finish_is_solved_jointly() {
     .zip([1, 3, 2, 1])
     .map(|(agent, priority)| Agent { priority, ..agent })
     .collect();
-    assert_solved_jointly(4, 2, costs, agents, None);
+    assert_solved_jointly(4, 2, costs, agents, 1.0);
 }
 
 /// Four agents with uniform costs on a 4 × 3 grid with two walls: two come down the right-hand
@@ -934,5 +933,5 @@ fn focal_search_hands_four_agents_it_cannot_finish_to_the_joint_search() {
         ((3, 0), (0, 2)),
         ((0, 1), (1, 1)),
     ]);
-    assert_solved_jointly(4, 3, costs, agents, Some(1.5));
+    assert_solved_jointly(4, 3, costs, agents, 1.5);
 }

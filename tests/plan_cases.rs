@@ -12,7 +12,7 @@ fn c(x: u32, y: u32) -> Cell {
     Cell::new(x, y)
 }
 
-/// Focal search itself at `w`: the default options would hand a case of up to three agents
+/// Focal search itself at `w`: the default options would hand a case of up to four agents
 /// it does not finish within 64 CT nodes to the joint search.
 fn focal_cbs(w: f64) -> Options {
     Options {

@@ -215,12 +215,14 @@ fn solve_few_focal(
             let optimum = found.iter().map(|p| p.cost).sum();
             Ok(plan_of(instance, options, &found, optimum, stats))
         }
-        None => search_fleet(instance, options, none, Default::default(), started),
+        // The first search's work and bound count towards the whole.
+        None => search_fleet(instance, options, none, (stats, cbs_bound), started),
     }
 }
 
-/// The fleet's constraint tree, after independence detection left it `grouped`: what the
-/// groups' searches did and the lower bound they showed.
+/// The fleet's constraint tree, after earlier searches (independence detection's groups, or
+/// focal mode's first CBS on a few agents) left it `grouped`: what they did and the lower
+/// bound they showed.
 fn search_fleet(
     instance: &Instance,
     options: &Options,
