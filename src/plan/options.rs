@@ -14,11 +14,23 @@ pub enum HighLevelHeuristic {
     Wdg,
     /// WDG that also weighs triples of agents (each agent with two of its neighbours in the
     /// weighted graph) by a 3-agent CBS, and covers pairs and triples together. Optimal mode
-    /// with more than three agents; otherwise WDG.
+    /// with more than three agents, in the search over the whole fleet; otherwise WDG
+    /// (independence detection's group searches weigh pairs only).
     WdgTriples,
 }
 
 impl HighLevelHeuristic {
+    /// The heuristic of independence detection's group searches: WDG without triples. On
+    /// room-64-64-8 random-1 K=50, which the groups solve, the triples saved 3 % of the CT nodes
+    /// and took 2.5 times as long (12.2 s against 4.6 s, side by side). The fleet's search,
+    /// whose bound is what a halted run reports, keeps them.
+    pub(crate) fn for_groups(self) -> HighLevelHeuristic {
+        match self {
+            HighLevelHeuristic::WdgTriples => HighLevelHeuristic::Wdg,
+            other => other,
+        }
+    }
+
     /// Whether conflicting pairs are weighed by 2-agent sub-searches (WDG, with or without
     /// triples).
     pub fn weighs_pairs(self) -> bool {

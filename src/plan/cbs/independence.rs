@@ -378,6 +378,7 @@ impl Fleet<'_, '_> {
                 max_expansions,
                 ..self.options.halt
             },
+            heuristic: self.options.heuristic.for_groups(),
             ..self.options.clone()
         };
         let incumbents = clear.is_none();
@@ -467,6 +468,33 @@ mod tests {
         assert_eq!(plan.stats.groups_merged, 2, "one merge per pair");
         assert_eq!(plan.stats.largest_group, 2);
         assert!(plan.stats.initial_conflicts.total() >= 2);
+    }
+
+    #[test]
+    fn merged_groups_weigh_pairs_only() {
+        // Two rooms of 5 × 3 joined by a corridor. In each, a pair along the middle row and a
+        // pair down the middle column cross head-on: the four merge into one group.
+        let rows = ".....#########.....\n...................\n.....#########.....";
+        let crossing = |x: u32| {
+            let (row, column) = (((x, 1), (x + 4, 1)), ((x + 2, 0), (x + 2, 2)));
+            [row, (row.1, row.0), column, (column.1, column.0)]
+        };
+        let trips = [crossing(0), crossing(14)].concat();
+        let instance = instance(rows, &trips);
+        let plan = plan::solve(&instance, &Options::default()).unwrap();
+        let whole_fleet = Options {
+            independence: false,
+            ..Options::default()
+        };
+        let alone = plan::solve(&instance, &whole_fleet).unwrap();
+        assert!(
+            alone.stats.wdg_triples > 0,
+            "the fleet's search weighs no triples: the case tests nothing"
+        );
+        assert_eq!(plan.stats.largest_group, 4);
+        assert_eq!(plan.stats.wdg_triples, 0);
+        assert!(plan.is_optimal);
+        assert_eq!(plan.soc, alone.soc);
     }
 
     #[test]
