@@ -498,7 +498,7 @@ proptest! {
     }
 
     #[test]
-    fn every_single_technique_is_optimal(case in case(), which in 0usize..9) {
+    fn every_single_technique_is_optimal(case in case(), which in 0usize..11) {
         let mut options = Options::plain();
         match which {
             0 => options.prioritize_conflicts = true,
@@ -515,7 +515,9 @@ proptest! {
             }
             6 => options.heuristic = HighLevelHeuristic::Wdg,
             7 => options.independence = true,
-            _ => options.heuristic = HighLevelHeuristic::WdgTriples,
+            8 => options.heuristic = HighLevelHeuristic::WdgTriples,
+            9 => options.conflict_gains = true,
+            _ => options.heuristic = HighLevelHeuristic::WdgComponents,
         }
         check(&case, &options, 1.0, Budget::MayHalt)?;
     }
@@ -589,6 +591,16 @@ proptest! {
         case in case_of(3..=4, 2..=3, 4..=4).prop_map(with_open_ends)
     ) {
         check(&case, &cbs_defaults(), 1.0, Budget::MayHalt)?;
+    }
+
+    // Without independence detection the search over all four agents weighs the conflict
+    // graph's components of three by a CBS of their own.
+    #[test]
+    fn four_agents_are_optimal_with_components(
+        case in case_of(3..=4, 2..=3, 4..=4).prop_map(with_open_ends)
+    ) {
+        let options = Options { independence: false, ..cbs_defaults() };
+        check(&case, &options, 1.0, Budget::MayHalt)?;
     }
 
     // Four agents are few enough for the joint search, in both modes: the default options must

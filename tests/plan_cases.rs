@@ -28,6 +28,7 @@ fn every_option() -> Vec<(&'static str, Options)> {
         ("cg", HighLevelHeuristic::Cg),
         ("wdg", HighLevelHeuristic::Wdg),
         ("wdg-triples", HighLevelHeuristic::WdgTriples),
+        ("wdg-components", HighLevelHeuristic::WdgComponents),
     ] {
         let mut o = Options::plain();
         o.heuristic = h;
@@ -48,6 +49,9 @@ fn every_option() -> Vec<(&'static str, Options)> {
     let mut o = Options::plain();
     o.corridor_reasoning = true;
     list.push(("corridor", o));
+    let mut o = Options::plain();
+    o.conflict_gains = true;
+    list.push(("gains", o));
     let o = Options {
         initial_paths: InitialPaths::Bidirectional,
         ..Options::default()

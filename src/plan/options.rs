@@ -17,6 +17,11 @@ pub enum HighLevelHeuristic {
     /// with more than three agents, in the search over the whole fleet; otherwise WDG
     /// (independence detection's group searches weigh pairs only).
     WdgTriples,
+    /// WDG with triples that also weighs each small connected component of the conflict graph
+    /// (3 to 10 agents, fewer than the search's) by a CBS of its agents alone, and takes the
+    /// larger of that and the component's cover: the agents of a component may pay more
+    /// together than any of their pairs and triples shows. Where triples apply; otherwise WDG.
+    WdgComponents,
 }
 
 impl HighLevelHeuristic {
@@ -26,9 +31,19 @@ impl HighLevelHeuristic {
     /// whose bound is what a halted run reports, keeps them.
     pub(crate) fn for_groups(self) -> HighLevelHeuristic {
         match self {
-            HighLevelHeuristic::WdgTriples => HighLevelHeuristic::Wdg,
+            HighLevelHeuristic::WdgTriples | HighLevelHeuristic::WdgComponents => {
+                HighLevelHeuristic::Wdg
+            }
             other => other,
         }
+    }
+
+    /// Whether triples of agents are weighed too (optimal mode with more than three agents).
+    pub(crate) fn weighs_triples(self) -> bool {
+        matches!(
+            self,
+            HighLevelHeuristic::WdgTriples | HighLevelHeuristic::WdgComponents
+        )
     }
 
     /// Whether conflicting pairs are weighed by 2-agent sub-searches (WDG, with or without
@@ -36,7 +51,9 @@ impl HighLevelHeuristic {
     pub fn weighs_pairs(self) -> bool {
         matches!(
             self,
-            HighLevelHeuristic::Wdg | HighLevelHeuristic::WdgTriples
+            HighLevelHeuristic::Wdg
+                | HighLevelHeuristic::WdgTriples
+                | HighLevelHeuristic::WdgComponents
         )
     }
 }
@@ -139,6 +156,12 @@ pub struct Options {
     /// On a uniform grid, split a non-cardinal conflict of two agents whose MDDs hold no
     /// conflict-free pair of paths by making one or the other arrive later (a cardinal split).
     pub dependency_splitting: bool,
+    /// Optimal mode: split first the conflict whose last split raised both children's `f` the
+    /// most (each child's rise over its parent, remembered per conflict: its two agents, kind
+    /// and time), before the order by cardinality; as MIP solvers branch by pseudo-costs. A
+    /// conflict that failed in one branch of the tree is then split first in the others, where
+    /// the same failure would otherwise wait behind every split that costs nothing.
+    pub conflict_gains: bool,
     /// Optimal mode: plan the groups of agents whose paths do not meet one by one, merging two
     /// when they do (independence detection, Standley 2010), instead of one constraint tree over
     /// the fleet, which explores the product of far-apart clusters' alternatives. Ignored with
@@ -191,7 +214,7 @@ impl Default for Options {
         Options {
             suboptimality: None,
             halt: Halt::never(),
-            heuristic: HighLevelHeuristic::WdgTriples,
+            heuristic: HighLevelHeuristic::WdgComponents,
             prioritize_conflicts: true,
             bypass: true,
             target_reasoning: true,
@@ -199,6 +222,7 @@ impl Default for Options {
             rectangle_reasoning: true,
             corridor_reasoning: true,
             dependency_splitting: true,
+            conflict_gains: true,
             independence: true,
             joint_search: true,
             initial_paths: InitialPaths::Table,
@@ -243,6 +267,7 @@ impl Options {
             rectangle_reasoning: false,
             corridor_reasoning: false,
             dependency_splitting: false,
+            conflict_gains: false,
             independence: false,
             joint_search: false,
             initial_paths: InitialPaths::Table,

@@ -133,6 +133,8 @@ pub struct Stats {
     pub wdg_subproblems: u64,
     /// 3-agent sub-searches run for WDG's triples.
     pub wdg_triples: u64,
+    /// Sub-searches run for the conflict graph's small components (WDG with components).
+    pub wdg_components: u64,
     /// Pairs whose MDDs were searched together for a conflict-free pair of optimal paths.
     pub dependency_checks: u64,
     /// Conflicts split as dependent pairs (each child makes one of the two arrive later).
@@ -197,6 +199,7 @@ impl Stats {
         self.mdds_built += other.mdds_built;
         self.wdg_subproblems += other.wdg_subproblems;
         self.wdg_triples += other.wdg_triples;
+        self.wdg_components += other.wdg_components;
         self.dependency_checks += other.dependency_checks;
         self.dependency_splits += other.dependency_splits;
         self.groups_merged += other.groups_merged;

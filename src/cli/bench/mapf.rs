@@ -27,8 +27,8 @@ pub struct MapfArgs {
     /// Plain CBS: every improvement off.
     #[arg(long)]
     pub plain: bool,
-    /// High-level heuristic: zero, cg, wdg (pairs only) or wdg-triples (default: wdg-triples, or
-    /// zero with --plain).
+    /// High-level heuristic: zero, cg, wdg (pairs only), wdg-triples or wdg-components (default:
+    /// wdg-components, or zero with --plain).
     #[arg(long)]
     pub heuristic: Option<String>,
     /// Turn conflict prioritisation off.
@@ -49,6 +49,10 @@ pub struct MapfArgs {
     /// Turn dependency splitting (dependent pairs made to arrive later, one per child) off.
     #[arg(long)]
     pub no_dependency: bool,
+    /// Turn conflict gains (the conflict whose last split raised both children's f the most is
+    /// split first) off.
+    #[arg(long)]
+    pub no_gains: bool,
     /// Turn independence detection (groups of agents that do not meet planned apart) off.
     #[arg(long)]
     pub no_independence: bool,
@@ -114,9 +118,11 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
             "cg" => HighLevelHeuristic::Cg,
             "wdg" => HighLevelHeuristic::Wdg,
             "wdg-triples" => HighLevelHeuristic::WdgTriples,
+            "wdg-components" => HighLevelHeuristic::WdgComponents,
             other => {
                 return Err(Failure::bad_input(anyhow::anyhow!(
-                    "--heuristic must be zero, cg, wdg or wdg-triples, found {other:?}"
+                    "--heuristic must be zero, cg, wdg, wdg-triples or wdg-components, found \
+                     {other:?}"
                 )));
             }
         };
@@ -127,6 +133,7 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     base.rectangle_reasoning &= !args.no_rectangle;
     base.corridor_reasoning &= !args.no_corridor;
     base.dependency_splitting &= !args.no_dependency;
+    base.conflict_gains &= !args.no_gains;
     base.independence &= !args.no_independence;
     base.joint_search &= !args.no_joint;
     if args.no_incumbent {

@@ -27,6 +27,7 @@ pub(crate) mod independence;
 mod mdd;
 mod symmetry;
 
+use std::cmp::Reverse;
 use std::collections::{BTreeMap, BTreeSet};
 use std::rc::Rc;
 use std::time::Instant;
@@ -55,6 +56,11 @@ const WDG_NODE_LIMIT: u64 = 64;
 /// New 3-agent sub-searches one node's heuristic may start. On room-64-64-8 with 200 agents the
 /// root alone holds thousands of candidate triples.
 const TRIPLE_SEARCHES_PER_NODE: u32 = 16;
+/// The largest component of the conflict graph [`HighLevelHeuristic::WdgComponents`] weighs by a
+/// sub-search of its agents (6, 10 and 16 all solved den520d random-1 K=200; 10 was the fastest).
+const COMPONENT_MAX_AGENTS: usize = 10;
+/// New component sub-searches one node's heuristic may start.
+const COMPONENT_SEARCHES_PER_NODE: u32 = 4;
 /// Joint states a dependency check (two MDDs searched together) may visit before it gives up.
 const DEPENDENCY_STATE_LIMIT: usize = 200_000;
 
@@ -75,7 +81,27 @@ struct Node {
     /// constraints, so the same answer); the first classification fills in the rest, which the
     /// node's second pop (after its lazy heuristic) reuses.
     known: Vec<Option<Known>>,
+    /// The split that made this node, for [`Options::conflict_gains`]; `None` at the root.
+    born: Option<Born>,
 }
+
+/// A conflict as [`Options::conflict_gains`] remembers it across nodes: its two agents (instance
+/// indices, in the conflict's order), its kind and its time.
+type ConflictKey = (usize, usize, u8, u32);
+
+/// Which split made a node: the conflict, which of its children the node is, and the parent's
+/// `f` then.
+#[derive(Clone, Copy)]
+struct Born {
+    conflict: ConflictKey,
+    side: usize,
+    parent_f: u64,
+}
+
+/// How far a child's `f` rises over its parent's when the child has no plan at all (its
+/// constraints leave none, or its heuristic finds a pair that cannot be solved): more than any
+/// real rise, so such a conflict is split first.
+const DEAD_CHILD_GAIN: u64 = u64::MAX / 4;
 
 /// One conflict's classification: its cardinality and the symmetric split to use instead
 /// (shared by the nodes that inherit it).
@@ -216,6 +242,12 @@ pub(crate) struct Cbs<'a> {
     /// costs nothing (see [`Cbs::avoiding`]); in the CAT after the local agents' paths.
     avoid: Vec<Rc<Path>>,
     pub(crate) stats: Stats,
+    /// [`Options::conflict_gains`]: per conflict split so far, how far each child's `f` rose
+    /// over its parent's (its latest split; 0 until a child is generated or evaluated).
+    gains: FxMap<ConflictKey, [u64; 2]>,
+    /// [`HighLevelHeuristic::WdgComponents`]' answers, by the component's agents (sorted) and
+    /// their constraint sets.
+    component_weights: FxMap<Vec<(usize, SetId)>, Option<u64>>,
 }
 
 /// A node's conflicts classified: the cardinality of each and, where symmetry reasoning found one
@@ -271,6 +303,8 @@ impl<'a> Cbs<'a> {
             cat: Cat::default(),
             avoid: Vec::new(),
             stats,
+            gains: FxMap::default(),
+            component_weights: FxMap::default(),
         }
     }
 
@@ -447,8 +481,13 @@ impl<'a> Cbs<'a> {
                 self.stats.heuristic_s += started.elapsed().as_secs_f64();
                 let node = &mut self.nodes[id as usize];
                 node.h_done = true;
-                let Some(h) = h else { continue };
+                let Some(h) = h else {
+                    self.note_gain(id, Some(DEAD_CHILD_GAIN));
+                    continue;
+                };
                 node.h = node.h.max(h);
+                self.note_gain(id, None);
+                let node = &self.nodes[id as usize];
                 let key = (node.f(), node.conflicts.len(), id);
                 if self.beaten(key.0) {
                     continue;
@@ -796,6 +835,7 @@ impl<'a> Cbs<'a> {
             h_done: false,
             conflicts,
             known: Vec::new(),
+            born: None,
         })
     }
 
@@ -987,6 +1027,10 @@ impl<'a> Cbs<'a> {
         } else {
             Vec::new()
         };
+        if self.options.heuristic == HighLevelHeuristic::WdgComponents && self.triples_on() {
+            let links: Vec<(usize, usize)> = pairs.iter().map(|&(a, b, _)| (a, b)).collect();
+            return Some(self.components_cover(&links, &edges, &triples, state));
+        }
         Some(heuristic::min_weighted_cover(
             &edges,
             &triples,
@@ -994,12 +1038,74 @@ impl<'a> Cbs<'a> {
         ))
     }
 
+    /// [`HighLevelHeuristic::WdgComponents`]: each connected component of the conflict graph
+    /// (`links`, every conflicting pair) bounded by the larger of its pairs' and triples' cover
+    /// and, for 3 to [`COMPONENT_MAX_AGENTS`] agents (fewer than the search's), what a CBS of its
+    /// agents alone shows they pay over their paths. Admissible: the components share no agent,
+    /// and below this node their agents' paths are a conflict-free plan of that CBS's problem.
+    fn components_cover(
+        &mut self,
+        links: &[(usize, usize)],
+        edges: &[(usize, usize, u64)],
+        triples: &[heuristic::Triple],
+        state: &State,
+    ) -> u64 {
+        let component_of = heuristic::components(links);
+        let mut members: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+        for (&agent, &component) in &component_of {
+            members.entry(component).or_default().push(agent);
+        }
+        let mut budget = COMPONENT_SEARCHES_PER_NODE;
+        let mut total = 0;
+        for (component, agents) in &members {
+            let inside = |agent: &usize| component_of[agent] == *component;
+            let edges: Vec<_> = edges.iter().filter(|e| inside(&e.0)).copied().collect();
+            let triples: Vec<_> = triples
+                .iter()
+                .filter(|t| inside(&t.0[0]))
+                .copied()
+                .collect();
+            let cover = heuristic::min_weighted_cover(&edges, &triples, &mut self.covers);
+            let searched = (3..=COMPONENT_MAX_AGENTS).contains(&agents.len())
+                && agents.len() < self.agents.len();
+            let alone = if searched {
+                self.component_weight(agents, state, &mut budget)
+            } else {
+                None
+            };
+            total += cover.max(alone.unwrap_or(0));
+        }
+        total
+    }
+
+    /// The extra cost the agents of one component (sorted) must pay together: remembered, or
+    /// searched (WDG inside, [`WDG_NODE_LIMIT`] CT nodes) when `budget` allows one more search.
+    fn component_weight(
+        &mut self,
+        agents: &[usize],
+        state: &State,
+        budget: &mut u32,
+    ) -> Option<u64> {
+        let key: Vec<(usize, SetId)> = agents.iter().map(|&a| (a, self.set_of(a, state))).collect();
+        if let Some(&w) = self.component_weights.get(&key) {
+            return w;
+        }
+        if *budget == 0 {
+            return None;
+        }
+        *budget -= 1;
+        self.stats.wdg_components += 1;
+        let weight = self.group_weight(agents, state, HighLevelHeuristic::Wdg);
+        self.memory +=
+            entry_bytes(&self.component_weights) + key.len() * size_of::<(usize, SetId)>();
+        self.component_weights.insert(key, weight);
+        weight
+    }
+
     /// WDG's triples: optimal mode with more than three agents (a search of three would weigh
     /// itself).
     fn triples_on(&self) -> bool {
-        self.options.heuristic == HighLevelHeuristic::WdgTriples
-            && self.optimal()
-            && self.agents.len() > 3
+        self.options.heuristic.weighs_triples() && self.optimal() && self.agents.len() > 3
     }
 
     /// Triples of agents that pay more together than their pairs' cover says: each agent with
@@ -1172,13 +1278,46 @@ impl<'a> Cbs<'a> {
             Kind::Target { .. } => 0,
             Kind::Vertex { .. } | Kind::Edge { .. } => 1,
         };
+        let gains = self.options.conflict_gains && self.optimal();
+        let gain = |c: &Conflict| {
+            let g = self.gains.get(&self.key_of(c));
+            g.filter(|_| gains).map_or(0, |g| g[0].min(g[1]))
+        };
         let best = (0..conflicts.len())
             .min_by_key(|&i| {
                 let c = &conflicts[i];
-                (classes[i], rank(c), c.time(), c.a.min(c.b), c.a.max(c.b))
+                (
+                    Reverse(gain(c)),
+                    classes[i],
+                    rank(c),
+                    c.time(),
+                    c.a.min(c.b),
+                    c.a.max(c.b),
+                )
             })
             .unwrap_or(0);
         (best, conflicts[best], classes[best])
+    }
+
+    /// `c` as [`Options::conflict_gains`] remembers it.
+    fn key_of(&self, c: &Conflict) -> ConflictKey {
+        let kind = match c.kind {
+            Kind::Vertex { .. } => 0,
+            Kind::Edge { .. } => 1,
+            Kind::Target { .. } => 2,
+        };
+        (self.agents[c.a], self.agents[c.b], kind, c.time())
+    }
+
+    /// [`Options::conflict_gains`]: remembers how far node `id`'s `f` (or `dead`'s gain) rose
+    /// over its parent's, for the conflict whose split made it.
+    fn note_gain(&mut self, id: NodeId, dead: Option<u64>) {
+        let node = &self.nodes[id as usize];
+        let Some(born) = node.born else { return };
+        let gain = dead.unwrap_or_else(|| node.f().saturating_sub(born.parent_f));
+        if let Some(gains) = self.gains.get_mut(&born.conflict) {
+            gains[born.side] = gain;
+        }
     }
 
     fn expand(&mut self, id: NodeId, state: &mut State, classified: Classified) {
@@ -1238,10 +1377,23 @@ impl<'a> Cbs<'a> {
                 children
             }
         };
-        for added in children_constraints {
-            let Some(child) = self.child(id, state, &cat, added) else {
+        let conflict = self.key_of(&chosen);
+        if self.options.conflict_gains && self.optimal() && !self.gains.contains_key(&conflict) {
+            self.gains.insert(conflict, [0, 0]);
+            self.memory += entry_bytes(&self.gains);
+        }
+        for (side, added) in children_constraints.into_iter().enumerate() {
+            let Some(mut child) = self.child(id, state, &cat, added) else {
+                if let Some(gains) = self.gains.get_mut(&conflict) {
+                    gains[side] = DEAD_CHILD_GAIN;
+                }
                 continue;
             };
+            child.born = Some(Born {
+                conflict,
+                side,
+                parent_f,
+            });
             // Focal mode: every path costs at most `w` × its agent's bound, so every node (a
             // conflict-free one taken at the least `f` too) costs at most `w` × its own bound.
             // The adopted path keeps the parent's bound for its agent, so it must meet that.
@@ -1282,6 +1434,7 @@ impl<'a> Cbs<'a> {
             self.memory += child.bytes();
             self.nodes.push(child);
             self.stats.nodes_generated += 1;
+            self.note_gain(child_id, None);
             self.push(child_id);
         }
         // The node's conflicts are copied into its children; keep the memory small.
@@ -1402,6 +1555,7 @@ impl<'a> Cbs<'a> {
             h_done: false,
             conflicts,
             known,
+            born: None,
         })
     }
 }
@@ -1492,9 +1646,8 @@ mod tests {
         assert!(!without.incumbent_due(), "no source, never due");
     }
 
-    #[test]
-    fn a_paused_search_goes_on_to_the_plan_it_finds_in_one_run() {
-        // Four agents crossing the centre of a 3 × 3 room: several CT nodes.
+    /// Four agents crossing the centre of a 3 × 3 room.
+    fn crossing_room() -> Instance {
         let grid = Grid::from_ascii("...\n...\n...").unwrap();
         let agents = vec![
             Agent::new("w", Cell::new(0, 1), Cell::new(2, 1)),
@@ -1502,7 +1655,13 @@ mod tests {
             Agent::new("n", Cell::new(1, 0), Cell::new(1, 2)),
             Agent::new("s", Cell::new(1, 2), Cell::new(1, 0)),
         ];
-        let instance = Instance::new(grid, agents).unwrap();
+        Instance::new(grid, agents).unwrap()
+    }
+
+    #[test]
+    fn a_paused_search_goes_on_to_the_plan_it_finds_in_one_run() {
+        // Several CT nodes.
+        let instance = crossing_room();
         let options = Options::default();
         let all = vec![0, 1, 2, 3];
         let soc = |o: &Outcome| o.paths.iter().map(|p| p.cost).sum::<u64>();
@@ -1524,5 +1683,82 @@ mod tests {
         assert_eq!(soc(&outcome), expected);
         assert!(bound <= expected);
         assert_eq!(paused.stats.nodes_expanded, whole.stats.nodes_expanded);
+    }
+
+    #[test]
+    fn a_conflict_whose_split_raised_both_children_is_split_first() {
+        // Several conflicts at the root.
+        let instance = crossing_room();
+        let on = Options::default();
+        let off = Options {
+            conflict_gains: false,
+            ..Options::default()
+        };
+        let root_of = |options| {
+            let mut cbs = Cbs::new(&instance, options, vec![0, 1, 2, 3], vec![Vec::new(); 4]);
+            let root = cbs.root().unwrap();
+            cbs.nodes.push(root);
+            cbs
+        };
+        let (mut with, mut without) = (root_of(&on), root_of(&off));
+        let conflicts = with.nodes[0].conflicts.clone();
+        // Every conflict of one class, so that only the gains can reorder them.
+        let classes = vec![Class::Semi; conflicts.len()];
+        let (first, _, _) = with.choose(0, &classes);
+        let later = (0..conflicts.len())
+            .find(|&i| with.key_of(&conflicts[i]) != with.key_of(&conflicts[first]))
+            .expect("two distinct conflicts at the root");
+        let key = with.key_of(&conflicts[later]);
+        with.gains.insert(key, [3, 0]);
+        assert_eq!(with.choose(0, &classes).0, first, "one child did not rise");
+        with.gains.insert(key, [3, 1]);
+        assert_eq!(with.choose(0, &classes).0, later, "both children rose");
+        without.gains.insert(key, [3, 1]);
+        assert_eq!(without.choose(0, &classes).0, first, "gains off");
+    }
+
+    /// The root's cost and heuristic with `heuristic`.
+    fn root_bound(instance: &Instance, heuristic: HighLevelHeuristic) -> (u64, u64) {
+        let options = Options {
+            heuristic,
+            ..Options::default()
+        };
+        let n = instance.n_agents();
+        let mut cbs = Cbs::new(instance, &options, (0..n).collect(), vec![Vec::new(); n]);
+        let root = cbs.root().unwrap();
+        let cost = root.cost;
+        cbs.nodes.push(root);
+        let state = cbs.state(0);
+        let classified = cbs.classify(0, &state);
+        (cost, cbs.heuristic(0, &state, &classified.classes).unwrap())
+    }
+
+    #[test]
+    fn a_component_of_three_agents_pays_more_than_its_pairs_and_triples_show() {
+        // Found by a search over random 4 × 2 rooms. Three of the agents form a component of the
+        // conflict graph; no pair or triple weight raises the root's bound, but the three
+        // together pay more than their own paths.
+        let grid = Grid::from_ascii("....\n....").unwrap();
+        let agents = vec![
+            Agent::new("a", Cell::new(1, 1), Cell::new(2, 0)),
+            Agent::new("b", Cell::new(3, 1), Cell::new(0, 1)),
+            Agent::new("c", Cell::new(2, 1), Cell::new(0, 0)),
+            Agent::new("d", Cell::new(3, 0), Cell::new(1, 0)),
+        ];
+        let instance = Instance::new(grid, agents).unwrap();
+        let (cost, triples) = root_bound(&instance, HighLevelHeuristic::WdgTriples);
+        let (_, components) = root_bound(&instance, HighLevelHeuristic::WdgComponents);
+        assert!(components > triples, "{components} against {triples}");
+        let optimum = crate::plan::solve(&instance, &Options::plain())
+            .unwrap()
+            .soc;
+        assert!(cost + components <= optimum, "admissible");
+        let options = Options {
+            independence: false,
+            ..Options::default()
+        };
+        let plan = crate::plan::solve(&instance, &options).unwrap();
+        assert_eq!(plan.soc, optimum);
+        assert!(plan.stats.wdg_components > 0);
     }
 }
