@@ -57,7 +57,7 @@ const WDG_NODE_LIMIT: u64 = 64;
 /// root alone holds thousands of candidate triples.
 const TRIPLE_SEARCHES_PER_NODE: u32 = 16;
 /// The largest component of the conflict graph [`HighLevelHeuristic::WdgComponents`] weighs by a
-/// sub-search of its agents (6, 10 and 16 all solved den520d random-1 K=200; 10 was the fastest).
+/// sub-search of its agents (6, 10 and 16 all solved den520d random-1 K=200, in 51 to 55 s).
 const COMPONENT_MAX_AGENTS: usize = 10;
 /// New component sub-searches one node's heuristic may start.
 const COMPONENT_SEARCHES_PER_NODE: u32 = 4;
