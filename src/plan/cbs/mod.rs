@@ -5,7 +5,9 @@
 //! child with [`crate::plan::low_level`]. Each improvement has a switch in [`Options`]:
 //! conflict prioritisation by cardinality (`mdd.rs`), bypass (in [`Cbs::expand`]), the CG and WDG
 //! heuristics (`heuristic.rs`, the WDG's edge weights by 2-agent sub-searches of this same
-//! search, plus a weight of 1 for pairs whose MDDs admit no conflict-free pair of paths), target
+//! search, plus a weight of 1 for pairs whose MDDs admit no conflict-free pair of paths; triples
+//! and the conflict graph's small components by sub-searches too), conflict gains (the conflict
+//! whose last split raised both children's `f` split first, in [`Cbs::choose`]), target
 //! reasoning (`conflict.rs`), rectangle, corridor and dependency splits (`symmetry.rs`), the
 //! incumbent (an upper bound from outside, see
 //! [`Options::incumbent_after`]: pruning and an early proof) and, with `suboptimality`, focal
