@@ -20,7 +20,8 @@ pub enum HighLevelHeuristic {
     /// WDG with triples that also weighs each small connected component of the conflict graph
     /// (3 to 10 agents, fewer than the search's) by a CBS of its agents alone, and takes the
     /// larger of that and the component's cover: the agents of a component may pay more
-    /// together than any of their pairs and triples shows. Where triples apply; otherwise WDG.
+    /// together than any of their pairs and triples shows. Where triples apply, on uniform grids;
+    /// otherwise as `WdgTriples`.
     WdgComponents,
 }
 

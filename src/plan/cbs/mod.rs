@@ -1029,7 +1029,7 @@ impl<'a> Cbs<'a> {
         } else {
             Vec::new()
         };
-        if self.options.heuristic == HighLevelHeuristic::WdgComponents && self.triples_on() {
+        if self.components_on() {
             let links: Vec<(usize, usize)> = pairs.iter().map(|&(a, b, _)| (a, b)).collect();
             return Some(self.components_cover(&links, &edges, &triples, state));
         }
@@ -1102,6 +1102,15 @@ impl<'a> Cbs<'a> {
             entry_bytes(&self.component_weights) + key.len() * size_of::<(usize, SetId)>();
         self.component_weights.insert(key, weight);
         weight
+    }
+
+    /// [`HighLevelHeuristic::WdgComponents`]' components: where triples are weighed, on a uniform
+    /// grid. On weighted site grids each sub-search runs to its budget slowly: the advice on
+    /// `pit_mine` (searches of 300 CT nodes without a clock) took 228 s with them, 12 s without.
+    fn components_on(&self) -> bool {
+        self.options.heuristic == HighLevelHeuristic::WdgComponents
+            && self.triples_on()
+            && self.instance.grid().is_uniform()
     }
 
     /// WDG's triples: optimal mode with more than three agents (a search of three would weigh
