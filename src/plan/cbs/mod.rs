@@ -1289,7 +1289,7 @@ impl<'a> Cbs<'a> {
             Kind::Target { .. } => 0,
             Kind::Vertex { .. } | Kind::Edge { .. } => 1,
         };
-        let gains = self.options.conflict_gains && self.optimal();
+        let gains = self.gains_on();
         let gain = |c: &Conflict| {
             let g = self.gains.get(&self.key_of(c));
             g.filter(|_| gains).map_or(0, |g| g[0].min(g[1]))
@@ -1308,6 +1308,11 @@ impl<'a> Cbs<'a> {
             })
             .unwrap_or(0);
         (best, conflicts[best], classes[best])
+    }
+
+    /// Whether [`Options::conflict_gains`] applies (optimal mode only).
+    fn gains_on(&self) -> bool {
+        self.options.conflict_gains && self.optimal()
     }
 
     /// `c` as [`Options::conflict_gains`] remembers it.
@@ -1389,7 +1394,7 @@ impl<'a> Cbs<'a> {
             }
         };
         let conflict = self.key_of(&chosen);
-        if self.options.conflict_gains && self.optimal() && !self.gains.contains_key(&conflict) {
+        if self.gains_on() && !self.gains.contains_key(&conflict) {
             self.gains.insert(conflict, [0, 0]);
             self.memory += entry_bytes(&self.gains);
         }
