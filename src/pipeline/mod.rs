@@ -4,10 +4,10 @@
 //! Stages and their files (docs/formats.md):
 //!
 //! 1. [`import`]: the model and the rules → a [`SiteGrid`], written as `grid.json`, `grid.map`,
-//!    `mapping.csv` and `grid.png` ([`site::write_all`]).
-//! 2. [`plan`]: `grid.json` and the fleet file → a [`Planned`] fleet, written as `plan.json`
+//!    `mapping.csv` and `grid.png` ([`crate::site::write_all`]).
+//! 2. [`plan()`]: `grid.json` and the fleet file → a [`Planned`] fleet, written as `plan.json`
 //!    ([`PlanFile`]).
-//! 3. [`advise`]: the grid and the fleet → an [`Advice`], written as `advice.json` and
+//! 3. [`advise()`]: the grid and the fleet → an [`Advice`], written as `advice.json` and
 //!    `conflicts.json`, read back as an [`AdviceFile`].
 //! 4. [`export()`]: the model, `grid.json`, the fleet, `plan.json` and `advice.json` → the
 //!    timetables, the IFC with the 4D schedule appended, the BCF archive and the report.
@@ -96,7 +96,7 @@ pub fn import(
     })
 }
 
-/// How [`plan`] plans.
+/// How [`plan()`] plans.
 #[derive(Clone, Copy, Debug)]
 pub struct PlanSettings {
     /// The planner's wall-clock budget.

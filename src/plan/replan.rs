@@ -7,7 +7,7 @@
 //! machine's cell and a blocked cell. That problem (the *suffix*) is planned within the deadline
 //! and its paths are appended to the unchanged paths before `T`.
 //!
-//! - A delay is a set of base constraints on CBS ([`Constraint::Edge`] out of the machine's cell
+//! - A delay is a set of base constraints on CBS (a `Constraint::Edge` out of the machine's cell
 //!   for each of its `d` steps), so the delayed machine waits exactly where it is and everyone
 //!   else is planned around it. When that does not finish in time (or is infeasible), the delayed
 //!   machine gets a *midway destination* — the free cell nearest to it that lies on no other

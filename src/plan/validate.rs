@@ -48,7 +48,7 @@ pub enum ValidationError {
         agent: usize,
         /// The start.
         expected: Cell,
-        /// path[0].
+        /// `path[0]`.
         found: Cell,
     },
     /// The path does not end at the goal.
