@@ -328,18 +328,29 @@ enum Groups {
     },
 }
 
-/// Optimal planning by independence detection ([`Options::independence`]), given at most half
-/// the time `options.halt`'s deadline leaves after `started`: where the groups do not finish
-/// in it, or merge past half the fleet, the fleet's search, with its incumbents, gets the rest.
+/// The share of the time left, in percent, that independence detection may use before the
+/// fleet's search takes over. den520d random-2 K=200 is solved by the groups, in 19 to 30 s
+/// of a 60 s limit on this machine as its load varies: half the time left it almost nothing to
+/// spare on a slow run.
+/// The fleet's search solves den520d random-1 K=200 in about 26 s; the groups hand it over
+/// after 10 s, when one of them would pass 24 agents.
+const GROUPS_SHARE_PERCENT: u32 = 60;
+
+/// Optimal planning by independence detection ([`Options::independence`]), given at most
+/// [`GROUPS_SHARE_PERCENT`] of the time `options.halt`'s deadline leaves after `started`: where
+/// the groups do not finish in it, or merge into too large a group, the fleet's search, with
+/// its incumbents, gets the rest.
 fn by_groups(
     instance: &Instance,
     options: &Options,
     started: Instant,
 ) -> Result<Groups, PlanError> {
     let now = Instant::now();
-    let halfway = |deadline: Instant| now + deadline.saturating_duration_since(now) / 2;
+    let groups_end = |deadline: Instant| {
+        now + deadline.saturating_duration_since(now) * GROUPS_SHARE_PERCENT / 100
+    };
     let halt = Halt {
-        deadline: options.halt.deadline.map(halfway),
+        deadline: options.halt.deadline.map(groups_end),
         ..options.halt
     };
     let mut stats = Stats::default();

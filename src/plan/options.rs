@@ -165,8 +165,10 @@ pub struct Options {
     pub conflict_gains: bool,
     /// Optimal mode: plan the groups of agents whose paths do not meet one by one, merging two
     /// when they do (independence detection, Standley 2010), instead of one constraint tree over
-    /// the fleet, which explores the product of far-apart clusters' alternatives. Ignored with
-    /// `suboptimality` and when agents carry base constraints.
+    /// the fleet, which explores the product of far-apart clusters' alternatives. The groups get
+    /// 60 % of the time; when they do not finish in it, or a merge passes half the fleet or 24
+    /// agents, the constraint tree over the fleet gets the rest. Ignored with `suboptimality`
+    /// and when agents carry base constraints.
     pub independence: bool,
     /// With `independence`: a merged group of at most four agents that CBS does not solve
     /// within 64 CT nodes goes to joint-state A*, which is exact and proves it when they have

@@ -34,12 +34,20 @@ use crate::plan::{Halt, HaltReason, Instance, Options, PlanError, Stats};
 /// expand before the two groups merge instead.
 const AVOID_NODE_LIMIT: u64 = 64;
 
+/// Merged groups of more agents than this are left to the fleet's search, as are those of more
+/// than half the fleet. The group searches weigh pairs only, and the fleet's search weighs
+/// triples and the conflict graph's components too. On den520d random-1 K=200 the groups grew
+/// one of them to 26 agents within 10 s, then searched it for the other 20 s of their share
+/// without finishing; the fleet's search alone solves that instance in 26 s. The largest group
+/// the solved benchmark instances search is 21 agents (random-32-32-20 random-1 K=50).
+const LARGEST_GROUP: usize = 24;
+
 /// What [`solve_by_groups`] found.
 pub(crate) enum Grouped {
     /// No two groups conflict: an optimal plan, one path per instance agent.
     Solved(Outcome),
-    /// The conflicts joined more than half the agents into one group: the search over all of
-    /// them is the caller's to run (with its incumbents).
+    /// The conflicts joined more than half the agents, or more than [`LARGEST_GROUP`], into one
+    /// group: the search over all of them is the caller's to run (with its incumbents).
     Joined,
 }
 
@@ -68,19 +76,20 @@ pub(crate) fn solve_by_groups(
     stats: &mut Stats,
 ) -> Result<Grouped, PlanError> {
     let anytime = RefCell::new(Anytime::new(instance));
-    let grouped = detect(instance, options, &anytime, stats);
+    let grouped = detect(instance, options, &anytime, stats, LARGEST_GROUP);
     // The groups' searches saw their share of it only.
     stats.incumbent_soc = anytime.borrow().best_soc();
     grouped
 }
 
 /// [`solve_by_groups`] with the fleet's anytime planner, which the groups' searches ask for
-/// their incumbents.
+/// their incumbents, and groups of at most `largest` agents.
 fn detect<'a>(
     instance: &'a Instance,
     options: &Options,
     anytime: &RefCell<Anytime<'a>>,
     stats: &mut Stats,
+    largest: usize,
 ) -> Result<Grouped, PlanError> {
     let n = instance.n_agents();
     let fleet = Fleet {
@@ -185,9 +194,10 @@ fn detect<'a>(
         agents.sort_unstable();
         let halted = |e| halted_with(e, others(&[ga, gb]), anytime.borrow().best_soc());
         let few = options.joint_search && agents.len() <= joint::MAX_AGENTS;
-        // Past half the fleet, the fleet's own search costs about as much as the group's and
-        // spares the next merges' searches from scratch.
-        if !few && 2 * agents.len() > n {
+        // Past half the fleet, or past `largest` agents, the fleet's own search (with triples
+        // and components) costs about as much as the group's and spares the next merges'
+        // searches from scratch.
+        if !few && (2 * agents.len() > n || agents.len() > largest) {
             return Ok(Grouped::Joined);
         }
         let bound = groups[ga].cost + groups[gb].cost;
@@ -434,8 +444,12 @@ fn halted_with(error: PlanError, others: u64, upper_bound: Option<u64>) -> PlanE
 
 #[cfg(test)]
 mod tests {
+    use std::cell::RefCell;
+
+    use super::{Grouped, detect};
     use crate::plan::instance::fixture::instance;
-    use crate::plan::{self, Instance, Options};
+    use crate::plan::realtime::Anytime;
+    use crate::plan::{self, Instance, Options, Stats};
 
     /// Two head-on pairs in rooms joined by a long corridor: each pair must give way inside its
     /// own room, and neither pair comes near the other.
@@ -470,17 +484,20 @@ mod tests {
         assert!(plan.stats.initial_conflicts.total() >= 2);
     }
 
-    #[test]
-    fn merged_groups_weigh_pairs_only() {
-        // Two rooms of 5 × 3 joined by a corridor. In each, a pair along the middle row and a
-        // pair down the middle column cross head-on: the four merge into one group.
+    /// Two rooms of 5 × 3 joined by a corridor. In each, a pair along the middle row and a pair
+    /// down the middle column cross head-on: the four merge into one group.
+    fn two_crossings() -> Instance {
         let rows = ".....#########.....\n...................\n.....#########.....";
         let crossing = |x: u32| {
             let (row, column) = (((x, 1), (x + 4, 1)), ((x + 2, 0), (x + 2, 2)));
             [row, (row.1, row.0), column, (column.1, column.0)]
         };
-        let trips = [crossing(0), crossing(14)].concat();
-        let instance = instance(rows, &trips);
+        instance(rows, &[crossing(0), crossing(14)].concat())
+    }
+
+    #[test]
+    fn merged_groups_weigh_pairs_only() {
+        let instance = two_crossings();
         let plan = plan::solve(&instance, &Options::default()).unwrap();
         let whole_fleet = Options {
             independence: false,
@@ -495,6 +512,28 @@ mod tests {
         assert_eq!(plan.stats.wdg_triples, 0);
         assert!(plan.is_optimal);
         assert_eq!(plan.soc, alone.soc);
+    }
+
+    #[test]
+    fn a_merge_past_the_largest_group_is_left_to_the_fleets_search() {
+        let instance = two_crossings();
+        // Without the joint search, which takes merged groups of up to four agents past the rule.
+        let options = Options {
+            joint_search: false,
+            ..Options::default()
+        };
+        let grouped = |largest| {
+            let anytime = RefCell::new(Anytime::new(&instance));
+            detect(
+                &instance,
+                &options,
+                &anytime,
+                &mut Stats::default(),
+                largest,
+            )
+        };
+        assert!(matches!(grouped(4), Ok(Grouped::Solved(_))));
+        assert!(matches!(grouped(3), Ok(Grouped::Joined)));
     }
 
     #[test]
