@@ -38,8 +38,9 @@ const AVOID_NODE_LIMIT: u64 = 64;
 /// than half the fleet. The group searches weigh pairs only, and the fleet's search weighs
 /// triples and the conflict graph's components too. On den520d random-1 K=200 the groups grew
 /// one of them to 26 agents within 10 s, then searched it for the other 20 s of their share
-/// without finishing; the fleet's search alone solves that instance in 26 s. The largest group
-/// the solved benchmark instances search is 21 agents (random-32-32-20 random-1 K=50).
+/// without finishing; the fleet's search alone solves that instance in 26 s. Of nine solved
+/// benchmark instances traced, the largest group searched is 21 agents (random-32-32-20
+/// random-1 K=50); with this limit the benchmark solves the same 41 instances.
 const LARGEST_GROUP: usize = 24;
 
 /// What [`solve_by_groups`] found.
