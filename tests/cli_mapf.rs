@@ -4,6 +4,23 @@
 
 mod support;
 
+use std::path::Path;
+use std::process::Output;
+
+/// `sitefleet mapf` on `map` and its random-1 scenario in `bench`, with `args`.
+fn mapf(bench: &Path, map: &str, args: &[&str]) -> Output {
+    assert_cmd::Command::cargo_bin("sitefleet")
+        .unwrap()
+        .arg("mapf")
+        .arg("--map")
+        .arg(bench.join(format!("{map}.map")))
+        .arg("--scen")
+        .arg(bench.join(format!("{map}-random-1.scen")))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn mapf_writes_optimal_paths_that_validate_accepts_and_validate_rejects_a_mismatch() {
     let Some(shared) = support::require_shared("cli_mapf") else {
@@ -57,22 +74,31 @@ fn mapf_writes_optimal_paths_that_validate_accepts_and_validate_rejects_a_mismat
 }
 
 #[test]
+fn a_time_limit_too_large_for_a_deadline_exits_2_without_a_panic() {
+    let Some(shared) = support::require_shared("cli_mapf") else {
+        return;
+    };
+    let bench = shared.join("mapf_bench");
+    let out = mapf(
+        &bench,
+        "empty-32-32",
+        &["--agents", "2", "--time-limit", "1e300"],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--time-limit must be a positive number of seconds, at most"));
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
 fn a_halted_mapf_run_reports_its_bound_and_what_the_search_did() {
     let Some(shared) = support::require_shared("cli_mapf") else {
         return;
     };
     let bench = shared.join("mapf_bench");
     // 200 agents in the maze: far beyond any optimal solver in a second.
-    let halted = assert_cmd::Command::cargo_bin("sitefleet")
-        .unwrap()
-        .arg("mapf")
-        .arg("--map")
-        .arg(bench.join("maze-32-32-2.map"))
-        .arg("--scen")
-        .arg(bench.join("maze-32-32-2-random-1.scen"))
-        .args(["--agents", "200", "--time-limit", "1", "--json"])
-        .output()
-        .unwrap();
+    let args = ["--agents", "200", "--time-limit", "1", "--json"];
+    let halted = mapf(&bench, "maze-32-32-2", &args);
     assert_eq!(halted.status.code(), Some(1));
     let json: serde_json::Value = serde_json::from_slice(&halted.stdout).unwrap();
     assert_eq!(json["solved"], false);

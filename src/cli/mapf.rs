@@ -65,7 +65,7 @@ pub struct Args {
 /// Runs `sitefleet mapf`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     if let Some(seconds) = args.deadline {
-        return run_realtime(args, deadline(seconds)?);
+        return run_realtime(args, super::seconds("--deadline", seconds)?);
     }
     let instance = args.instance.read()?;
     let options = Options {
@@ -230,17 +230,6 @@ fn run_realtime(args: &Args, deadline: Duration) -> Result<(), Failure> {
     }
 }
 
-/// A deadline from the command line: a positive, finite number of seconds.
-pub(super) fn deadline(seconds: f64) -> Result<Duration, Failure> {
-    if seconds.is_finite() && seconds > 0.0 && seconds < 1e9 {
-        Ok(Duration::from_secs_f64(seconds))
-    } else {
-        Err(Failure::bad_input(anyhow::anyhow!(
-            "--deadline must be a positive number of seconds, found {seconds}"
-        )))
-    }
-}
-
 /// `--initial-paths`: `table` or `bidirectional`.
 pub(super) fn initial_paths(how: &str) -> Result<plan::InitialPaths, Failure> {
     match how {
@@ -254,13 +243,8 @@ pub(super) fn initial_paths(how: &str) -> Result<plan::InitialPaths, Failure> {
 
 /// Planner options from the command line's suboptimality and time limit.
 pub(super) fn options(suboptimality: Option<f64>, time_limit: f64) -> Result<Options, Failure> {
-    if !(time_limit.is_finite() && time_limit > 0.0) {
-        return Err(Failure::bad_input(anyhow::anyhow!(
-            "--time-limit must be a positive number of seconds, found {time_limit}"
-        )));
-    }
-    let mut options =
-        Options::default().with_halt(Halt::after(Duration::from_secs_f64(time_limit)));
+    let time_limit = super::seconds("--time-limit", time_limit)?;
+    let mut options = Options::default().with_halt(Halt::after(time_limit));
     if let Some(w) = suboptimality {
         if !(w.is_finite() && w >= 1.0) {
             return Err(Failure::bad_input(anyhow::anyhow!(

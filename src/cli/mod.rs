@@ -95,6 +95,21 @@ impl Failure {
     }
 }
 
+/// The most seconds a flag may give, about 31 years: more is a typo, and far more would overflow
+/// the deadline's `Instant` (or `Duration` itself) and panic.
+const MAX_SECONDS: f64 = 1e9;
+
+/// The command line's `flag` of `value` seconds as a duration; a bad-input failure unless it is
+/// a positive number of at most [`MAX_SECONDS`].
+fn seconds(flag: &str, value: f64) -> Result<std::time::Duration, Failure> {
+    if value.is_finite() && value > 0.0 && value <= MAX_SECONDS {
+        return Ok(std::time::Duration::from_secs_f64(value));
+    }
+    Err(Failure::bad_input(anyhow::anyhow!(
+        "{flag} must be a positive number of seconds, at most {MAX_SECONDS:e}, found {value:?}"
+    )))
+}
+
 /// `dir/grid.json`, the import stage's output that every later stage reads; a bad-input failure
 /// saying how to make it when it is missing.
 fn grid_file(dir: &std::path::Path) -> Result<std::path::PathBuf, Failure> {
@@ -166,6 +181,25 @@ mod tests {
             render(&wrapped),
             "loading the benchmark: cannot read a.map: no such file"
         );
+    }
+
+    #[test]
+    fn seconds_are_positive_and_at_most_about_thirty_years() {
+        assert_eq!(seconds("--deadline", 5.0).unwrap().as_secs(), 5);
+        assert_eq!(
+            seconds("--deadline", MAX_SECONDS).unwrap().as_secs(),
+            1_000_000_000
+        );
+        // 1e300 used to reach `Duration::from_secs_f64`, which panics past u64 seconds.
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e300, MAX_SECONDS * 1.5] {
+            let failure = seconds("--time-limit", bad).unwrap_err();
+            assert_eq!(failure.code, 2);
+            let message = failure.error.to_string();
+            assert!(
+                message.starts_with("--time-limit must be a positive"),
+                "{message}"
+            );
+        }
     }
 
     #[test]

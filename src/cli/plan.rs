@@ -6,7 +6,6 @@
 //! helpers here are shared with `sitefleet replan` and `sitefleet export`.
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use anyhow::{Context, anyhow};
 
@@ -58,7 +57,7 @@ struct PlanSummary<'a> {
 
 /// Runs `sitefleet plan`.
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let deadline = deadline(args.deadline)?;
+    let deadline = super::seconds("--deadline", args.deadline)?;
     let fleet_path = args
         .fleet
         .clone()
@@ -111,16 +110,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     );
     super::run::held_back(args.json, &doc);
     Ok(())
-}
-
-/// `--deadline` as a duration, or exit 2.
-pub(super) fn deadline(seconds: f64) -> Result<Duration, Failure> {
-    if !seconds.is_finite() || seconds <= 0.0 {
-        return Err(Failure::bad_input(anyhow!(
-            "--deadline must be a positive number of seconds"
-        )));
-    }
-    Ok(Duration::from_secs_f64(seconds))
 }
 
 /// A replanning failure as exit 1 (halted or infeasible: the plan is incomplete) or 2.

@@ -18,7 +18,7 @@ use anyhow::anyhow;
 use serde_json::json;
 
 use super::Failure;
-use super::plan::{PlanDoc, Stage, deadline, incomplete, solver_name, write_json};
+use super::plan::{PlanDoc, Stage, incomplete, solver_name, write_json};
 use crate::plan::replan::{self, Event, Outcome, Replan, ReplanError};
 use crate::plan::{Agent, Cell, Instance};
 
@@ -99,7 +99,7 @@ pub struct Args {
 
 /// Runs `sitefleet replan`.
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let deadline = deadline(args.deadline)?;
+    let deadline = super::seconds("--deadline", args.deadline)?;
     let input = args
         .plan
         .clone()

@@ -55,7 +55,7 @@ pub struct Args {
 
 /// Runs `sitefleet run`.
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let deadline = super::plan::deadline(args.deadline)?;
+    let deadline = super::seconds("--deadline", args.deadline)?;
     if let Some(w) = args.suboptimality
         && !(w.is_finite() && w >= 1.0)
     {

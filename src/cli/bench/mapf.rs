@@ -353,11 +353,12 @@ fn compare_initial(args: &MapfArgs) -> Result<(), Failure> {
 /// sum of costs and whether it is optimal (the paper: 192 steps, 6.8 s on its weighted map).
 fn paper(args: &MapfArgs, options: &Options) -> Result<(), Failure> {
     let instance = paper_instance(&args.paper_file).map_err(Failure::bad_input)?;
+    let time_limit = crate::cli::seconds("--time-limit", args.time_limit)?;
     let mut times = Vec::with_capacity(args.runs.max(1));
     let mut last = None;
     for _ in 0..args.runs.max(1) {
         let timed = Options {
-            halt: plan::Halt::after(std::time::Duration::from_secs_f64(args.time_limit)),
+            halt: plan::Halt::after(time_limit),
             ..options.clone()
         };
         let started = Instant::now();

@@ -73,7 +73,7 @@ fn known_optima(dir: &Path) -> HashMap<(String, String, usize), u64> {
 
 /// Runs `sitefleet bench realtime`.
 pub fn run(args: &RealtimeArgs) -> Result<(), Failure> {
-    let deadline = crate::cli::mapf::deadline(args.deadline)?;
+    let deadline = crate::cli::seconds("--deadline", args.deadline)?;
     let mut options = RealtimeOptions::default().with_deadline(deadline);
     options.strategy = args.strategy;
     if args.no_cbs {

@@ -51,17 +51,10 @@ const TARGET_S: f64 = 0.5;
 
 /// Runs `sitefleet bench replan`.
 pub fn run(args: &ReplanArgs) -> Result<(), Failure> {
-    for (flag, value) in [
-        ("--deadline", args.deadline),
-        ("--plan-deadline", args.plan_deadline),
-    ] {
-        if !value.is_finite() || value <= 0.0 {
-            return Err(Failure::bad_input(anyhow!(
-                "{flag} must be a positive number of seconds"
-            )));
-        }
-    }
-    let deadline = Duration::from_secs_f64(args.deadline);
+    let deadlines = Deadlines {
+        replan: crate::cli::seconds("--deadline", args.deadline)?,
+        plan: crate::cli::seconds("--plan-deadline", args.plan_deadline)?,
+    };
     println!(
         "{:<14} {:>4} {:>7} {:>8} {:>8} {:>8} {:>8} {:>6}  outcomes",
         "sample", "n", "replans", "min_s", "med_s", "p95_s", "max_s", ">0.5s"
@@ -71,7 +64,7 @@ pub fn run(args: &ReplanArgs) -> Result<(), Failure> {
         if args.only.as_deref().is_some_and(|o| !fleet.contains(o)) {
             continue;
         }
-        let times = bench_sample(args, model, fleet, deadline)?;
+        let times = bench_sample(args, model, fleet, deadlines)?;
         all.extend(times);
     }
     if all.is_empty() {
@@ -88,12 +81,21 @@ pub fn run(args: &ReplanArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The command line's two deadlines.
+#[derive(Clone, Copy)]
+struct Deadlines {
+    /// Each replan's (`--deadline`).
+    replan: Duration,
+    /// The sample's first plan's (`--plan-deadline`).
+    plan: Duration,
+}
+
 /// Plans one sample and replans a delay of each machine; returns the replan times.
 fn bench_sample(
     args: &ReplanArgs,
     model_stem: &str,
     fleet_stem: &str,
-    deadline: Duration,
+    deadlines: Deadlines,
 ) -> Result<Vec<f64>, Failure> {
     let model_path = args.dir.join(format!("{model_stem}.ifc"));
     let fleet_path = args.dir.join(format!("{fleet_stem}.fleet.toml"));
@@ -108,10 +110,9 @@ fn bench_sample(
     let fleet = Fleet::load(&fleet_path).map_err(Failure::bad_input)?;
     let trips = fleet.resolve(&grid).map_err(Failure::bad_input)?;
     let instance = plan::site_instance(&grid, &fleet, &trips).map_err(Failure::bad_input)?;
-    let planned =
-        replan::plan_within_deadline(&instance, Duration::from_secs_f64(args.plan_deadline))
-            .with_context(|| format!("cannot plan {}", fleet_path.display()))
-            .map_err(|e| Failure { code: 1, error: e })?;
+    let planned = replan::plan_within_deadline(&instance, deadlines.plan)
+        .with_context(|| format!("cannot plan {}", fleet_path.display()))
+        .map_err(|e| Failure { code: 1, error: e })?;
     let mut times = Vec::new();
     let (mut replanned, mut midway, mut held, mut invalid) = (0, 0, 0, 0);
     for agent in 0..instance.n_agents() {
@@ -125,7 +126,7 @@ fn bench_sample(
             steps: 3 + agent % 3,
         };
         let started = Instant::now();
-        let result = replan::replan(&instance, &planned.paths, &event, deadline);
+        let result = replan::replan(&instance, &planned.paths, &event, deadlines.replan);
         times.push(started.elapsed().as_secs_f64());
         match result {
             Ok(r) => {
