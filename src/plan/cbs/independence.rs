@@ -36,8 +36,8 @@ const AVOID_NODE_LIMIT: u64 = 64;
 
 /// Merged groups of more agents than this are left to the fleet's search, as are those of more
 /// than half the fleet. The group searches weigh pairs only, and the fleet's search weighs
-/// triples and the conflict graph's components too. On den520d random-1 K=200 the groups grew
-/// one of them to 26 agents within 10 s, then searched it for the other 20 s of their share
+/// triples and the conflict graph's components too. On den520d random-1 K=200 a merge made a
+/// group of 25 agents at 9.9 s, whose search then ran for the other 20 s of the groups' share
 /// without finishing; the fleet's search alone solves that instance in 26 s. Of nine solved
 /// benchmark instances traced, the largest group searched is 21 agents (random-32-32-20
 /// random-1 K=50); with this limit the benchmark solves the same 41 instances.
