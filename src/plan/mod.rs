@@ -346,8 +346,9 @@ fn by_groups(
     started: Instant,
 ) -> Result<Groups, PlanError> {
     let now = Instant::now();
+    // Divided first, so that no deadline, however far, overflows the product.
     let groups_end = |deadline: Instant| {
-        now + deadline.saturating_duration_since(now) * GROUPS_SHARE_PERCENT / 100
+        now + deadline.saturating_duration_since(now) / 100 * GROUPS_SHARE_PERCENT
     };
     let halt = Halt {
         deadline: options.halt.deadline.map(groups_end),
