@@ -185,6 +185,7 @@ mod tests {
 
     #[test]
     fn seconds_are_positive_and_at_most_about_thirty_years() {
+        // Both inputs are valid: an `unwrap` that fails here is this test failing, as it should.
         assert_eq!(seconds("--deadline", 5.0).unwrap().as_secs(), 5);
         assert_eq!(
             seconds("--deadline", MAX_SECONDS).unwrap().as_secs(),
