@@ -151,11 +151,14 @@ fn detect<'a>(
             let mut cleared = false;
             for (moved, kept) in order {
                 let group = &groups[moved];
-                let constraints = clear_of(instance, &groups[kept].agents, &paths);
+                let clear = Clear {
+                    constraints: clear_of(instance, &groups[kept].agents, &paths),
+                    cost: group.cost,
+                };
                 let left = nodes_left(options, stats);
                 let found = fleet.solve_group(
                     &group.agents,
-                    Some(constraints),
+                    Some(clear),
                     Some(AVOID_NODE_LIMIT),
                     &paths,
                     stats,
@@ -183,7 +186,7 @@ fn detect<'a>(
                             stats: None,
                         });
                     }
-                    // Dearer, unsolved within its budget or with no plan: not clear at this cost.
+                    // Unsolved within its budget, or no plan at this cost: not clear.
                     _ => {}
                 }
             }
@@ -300,6 +303,14 @@ impl<'a> Meetings<'a> {
     }
 }
 
+/// What a group's other plan must be: clear of another group's paths, and no dearer than the
+/// group's plan so far (a dearer one is of no use: the groups merge instead).
+struct Clear {
+    /// From [`clear_of`].
+    constraints: Vec<Constraint>,
+    cost: u64,
+}
+
 /// Constraints that keep an agent clear of the paths of `agents`: never where one of them is
 /// at the same time, never swapping with one, never on a goal one of them sits at.
 fn clear_of(instance: &Instance, agents: &[usize], paths: &[Rc<Path>]) -> Vec<Constraint> {
@@ -369,12 +380,13 @@ impl Fleet<'_, '_> {
 
     /// Solves `agents` optimally alone, avoiding where a tie allows the paths in `paths` of
     /// everyone else, within `budget` CT nodes (and what the fleet's budget leaves); adds its
-    /// statistics to `stats`. With `clear`, constraints that keep each agent clear of another
-    /// group; without, asking the fleet's anytime plan, restricted to `agents`, for incumbents.
+    /// statistics to `stats`. With `clear`, kept clear of another group, at no more than its
+    /// cost ([`PlanError::Infeasible`] when there is no such plan); without, asking the fleet's
+    /// anytime plan, restricted to `agents`, for incumbents.
     fn solve_group(
         &self,
         agents: &[usize],
-        clear: Option<Vec<Constraint>>,
+        clear: Option<Clear>,
         budget: Option<u64>,
         paths: &[Rc<Path>],
         stats: &mut Stats,
@@ -392,14 +404,19 @@ impl Fleet<'_, '_> {
             heuristic: self.options.heuristic.for_groups(),
             ..self.options.clone()
         };
-        let incumbents = clear.is_none();
-        let base = vec![clear.unwrap_or_default(); agents.len()];
+        let (constraints, cap) = match clear {
+            Some(Clear { constraints, cost }) => (constraints, Some(cost)),
+            None => (Vec::new(), None),
+        };
+        let base = vec![constraints; agents.len()];
         let avoid = (0..paths.len())
             .filter(|a| !agents.contains(a))
             .map(|a| Rc::clone(&paths[a]))
             .collect();
         let mut search = Cbs::new(self.instance, &options, agents.to_vec(), base).avoiding(avoid);
-        if incumbents {
+        if let Some(cap) = cap {
+            search = search.at_most(cap);
+        } else {
             // The fleet's anytime plan, restricted to the group: a plan of the group alone.
             let anytime = self.anytime;
             let source = Box::new(move |halt: &Halt, work: Option<u64>| {

@@ -216,6 +216,9 @@ pub(crate) struct Cbs<'a> {
     /// [`DeadZone::cells_behind`], by instance agent and barrier cells (sorted).
     behind: FxMap<(usize, Vec<CellId>), Rc<Vec<u64>>>,
     incumbent: Option<Incumbent>,
+    /// The dearest plan the caller has a use for (see [`Cbs::at_most`]): CT nodes above it are
+    /// dropped.
+    cost_cap: Option<u64>,
     /// Asked once `next_incumbent_at` CT nodes are expanded or
     /// `next_incumbent_at × INCUMBENT_WORK_PER_NODE` low-level states spent, whichever comes
     /// first; `next_incumbent_at` starts at `options.incumbent_after` and doubles at each ask.
@@ -292,6 +295,7 @@ impl<'a> Cbs<'a> {
             corridor_times: CorridorTimes::default(),
             behind: FxMap::default(),
             incumbent: None,
+            cost_cap: None,
             incumbent_source: None,
             next_incumbent_at: 0,
             work_at_incumbent: 0,
@@ -315,6 +319,16 @@ impl<'a> Cbs<'a> {
     /// the other groups' paths here, so that it rarely has to merge them.
     pub(crate) fn avoiding(mut self, paths: Vec<Rc<Path>>) -> Cbs<'a> {
         self.avoid = paths;
+        self
+    }
+
+    /// The search for a plan of sum of costs at most `cap` only: CT nodes whose `f` is above it
+    /// are dropped, so where there is none the search ends with [`PlanError::Infeasible`] as
+    /// soon as its bound passes `cap`, instead of going on to the dearer optimum. Independence
+    /// detection wants another plan of a group at the cost it has (weighted site grid, 100 × 100,
+    /// 50 agents: one such search for four agents spent 0.9 s finding a plan 2 dearer).
+    pub(crate) fn at_most(mut self, cap: u64) -> Cbs<'a> {
+        self.cost_cap = Some(cap);
         self
     }
 
@@ -575,9 +589,11 @@ impl<'a> Cbs<'a> {
                 || self.stats.low_level_expansions >= work_due)
     }
 
-    /// True when a node with this `f` cannot lead to a plan cheaper than the incumbent.
+    /// True when a node with this `f` cannot lead to a plan cheaper than the incumbent, or to
+    /// one within the cost cap.
     fn beaten(&self, f: u64) -> bool {
         self.incumbent.as_ref().is_some_and(|i| f >= i.soc)
+            || self.cost_cap.is_some_and(|cap| f > cap)
     }
 
     /// True when the lower bound shows a plan of sum of costs `soc` optimal (within `w`).
@@ -1699,6 +1715,37 @@ mod tests {
         assert_eq!(soc(&outcome), expected);
         assert!(bound <= expected);
         assert_eq!(paused.stats.nodes_expanded, whole.stats.nodes_expanded);
+    }
+
+    #[test]
+    fn a_capped_search_finds_a_plan_within_its_cap_or_ends_once_its_bound_passes_it() {
+        let instance = crossing_room();
+        let options = Options::default();
+        let search = || Cbs::new(&instance, &options, vec![0, 1, 2, 3], vec![Vec::new(); 4]);
+        let mut whole = search();
+        let optimum: u64 = whole.run().unwrap().paths.iter().map(|p| p.cost).sum();
+        let (lowest, _) = root_bound(&instance, HighLevelHeuristic::Zero);
+        assert!(
+            optimum > lowest,
+            "the paths do not meet: the case tests nothing"
+        );
+        let mut at_optimum = search().at_most(optimum);
+        let found = at_optimum.run().unwrap();
+        assert_eq!(found.paths.iter().map(|p| p.cost).sum::<u64>(), optimum);
+        for cap in lowest..optimum {
+            let mut below = search().at_most(cap);
+            assert!(
+                matches!(below.run(), Err(PlanError::Infeasible)),
+                "cap {cap}, optimum {optimum}"
+            );
+            assert!(below.stats.nodes_expanded <= whole.stats.nodes_expanded);
+        }
+        let mut under_every_path = search().at_most(lowest - 1);
+        assert!(matches!(under_every_path.run(), Err(PlanError::Infeasible)));
+        assert_eq!(
+            under_every_path.stats.nodes_expanded, 0,
+            "the root is dropped"
+        );
     }
 
     #[test]
