@@ -106,6 +106,10 @@ fn a_halted_mapf_run_reports_its_bound_and_what_the_search_did() {
     assert!(json["lower_bound"].as_u64().unwrap() > 0);
     let stderr = String::from_utf8_lossy(&halted.stderr);
     assert!(stderr.contains("within 1 s"), "{stderr}");
+    assert!(
+        stderr.contains("`--deadline 1` instead of `--time-limit`"),
+        "no way to a plan named: {stderr}"
+    );
     let stats = &json["stats"];
     assert!(stats["nodes_generated"].as_u64().unwrap() >= 1, "{json}");
     assert!(stats["low_level_calls"].as_u64().unwrap() >= 200, "{json}");

@@ -137,13 +137,21 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 HaltReason::Deadline => format!("within {} s", args.time_limit),
                 other => format!("after {runtime_s:.1} s ({other})"),
             };
+            // Optimal mode writes no plan it has not proven; real-time mode answers anyway.
+            let instead = format!(
+                "`--deadline {}` instead of `--time-limit` answers with the best plan found in \
+                 that time",
+                args.time_limit
+            );
             Err(Failure {
                 code: 1,
                 error: match upper_bound {
-                    None => anyhow::anyhow!("no plan {stopped} (lower bound {lower_bound})"),
+                    None => {
+                        anyhow::anyhow!("no plan {stopped} (lower bound {lower_bound}); {instead}")
+                    }
                     Some(soc) => anyhow::anyhow!(
                         "no plan proven {stopped}; the best found costs {soc}, the lower bound \
-                         is {lower_bound}"
+                         is {lower_bound}; {instead}"
                     ),
                 },
             })
