@@ -314,8 +314,9 @@ impl<'a> Cbs<'a> {
     /// The search for a plan of sum of costs at most `cap` only: CT nodes whose `f` is above it
     /// are dropped, so where there is none the search ends with [`PlanError::Infeasible`] as
     /// soon as its bound passes `cap`, instead of going on to the dearer optimum. Independence
-    /// detection wants another plan of a group at the cost it has (weighted site grid, 100 × 100,
-    /// 50 agents: one such search for four agents spent 0.9 s finding a plan 2 dearer).
+    /// detection wants another plan of a group at the cost it has (`bench mapf --weighted`,
+    /// 100 × 100, 50 agents: one such search for four agents spent 0.9 s finding a plan 2
+    /// dearer).
     pub(crate) fn at_most(mut self, cap: u64) -> Cbs<'a> {
         self.cost_cap = Some(cap);
         self
