@@ -1,16 +1,22 @@
 //! `sitefleet bench mapf` runs the 60 MovingAI instances of the shared
 //! benchmark (6 maps × random-1, random-2 × K = 10, 20, 50, 100, 200) and prints one row per
 //! instance as it finishes (solved, runtime, sum of costs, lower bound, CT nodes) and the totals.
-//! Every plan is checked with `plan::validate` after it is timed. `--weighted` runs generated
-//! site-like grids instead: 20 × 13 and 100 × 100, three cost layers with the paper's weights
-//! (1/5/9, 1/5, 1/15) in rectangular patches, priorities 1–3, K = 20, 50, 100, from a fixed seed.
+//! Every plan is checked with `plan::validate` after it is timed. `--weighted` runs weighted
+//! grids instead, with random agents (priorities 1–3, K = 20, 50, 100, from fixed seeds):
+//! generated site-like grids of 20 × 13 and 100 × 100, three cost layers with the paper's
+//! weights (1/5/9, 1/5, 1/15) in rectangular patches, and the site grid the site layer builds
+//! from the shipped sample `open_site.ifc` (20 × 13).
 //! `--paper` times the paper's 50 machines (best and median of `--runs` runs).
 
 use std::path::PathBuf;
 use std::time::Instant;
 
+use anyhow::Context;
+
 use crate::cli::Failure;
+use crate::pipeline;
 use crate::plan::{self, HighLevelHeuristic, Options, PlanError, movingai};
+use crate::site::Rules;
 
 /// Arguments of `sitefleet bench mapf`.
 #[derive(Debug, clap::Args)]
@@ -85,16 +91,21 @@ pub struct MapfArgs {
     /// Runs of the paper's instance; the best and the median time are printed.
     #[arg(long, default_value_t = 20)]
     pub runs: usize,
-    /// Only maps whose name contains this (with `--weighted`: `weighted-20x13`, `weighted-100x100`).
+    /// Only maps whose name contains this (with `--weighted`: `weighted-20x13`,
+    /// `weighted-100x100`, `site-open_site`).
     #[arg(long)]
     pub only: Option<String>,
-    /// Generated weighted site grids (20 × 13 and 100 × 100) instead of the MovingAI set.
+    /// Weighted grids instead of the MovingAI set: generated ones (20 × 13 and 100 × 100) and
+    /// the site grid of the shipped sample `open_site.ifc` (20 × 13), random agents on each.
     #[arg(long)]
     pub weighted: bool,
     /// Agent counts to run (comma-separated; `--weighted` uses 20,50,100 unless given).
     #[arg(long, value_delimiter = ',')]
     pub k: Option<Vec<usize>>,
 }
+
+/// The shipped sample whose site grid `--weighted` also runs.
+const SITE_SAMPLE: &str = "open_site";
 
 const MAPS: [&str; 6] = [
     "empty-32-32",
@@ -168,17 +179,21 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
     let mut tally = Tally::default();
     if args.weighted {
         let ks = args.k.clone().unwrap_or_else(|| vec![20, 50, 100]);
+        let wanted = |name: &str| args.only.as_ref().is_none_or(|o| name.contains(o.as_str()));
         for (width, height) in [(20, 13), (100, 100)] {
             let name = format!("weighted-{width}x{height}");
-            if args
-                .only
-                .as_ref()
-                .is_some_and(|o| !name.contains(o.as_str()))
-            {
+            if !wanted(&name) {
                 continue;
             }
             for &k in &ks {
                 let instance = weighted_instance(width, height, k).map_err(Failure::internal)?;
+                bench_one(&name, "seed-1", k, &instance, &options()?, &mut tally)?;
+            }
+        }
+        let name = format!("site-{SITE_SAMPLE}");
+        if wanted(&name) {
+            for &k in &ks {
+                let instance = site_instance(k)?;
                 bench_one(&name, "seed-1", k, &instance, &options()?, &mut tally)?;
             }
         }
@@ -446,15 +461,11 @@ impl Lcg {
 
 /// A site-like open grid: each of three layers (the paper's weights 1/5/9, 1/5 and 1/15) is 1
 /// outside and its higher values inside random rectangular patches; a cell's step cost is the
-/// sum of what the layers raise it by, plus 1: from 1 to 27. `k` agents with distinct random starts and
-/// goals and priorities 1–3.
+/// sum of what the layers raise it by, plus 1: from 1 to 27. `k` agents as [`random_fleet`]
+/// places them.
 fn weighted_instance(width: u32, height: u32, k: usize) -> anyhow::Result<plan::Instance> {
     let mut rng = Lcg(u64::from(width) << 32 | u64::from(height) << 16 | k as u64);
     let n = (width * height) as usize;
-    anyhow::ensure!(
-        2 * k <= n,
-        "{k} agents do not fit a {width} x {height} grid"
-    );
     let mut costs = vec![1u32; n];
     let patches = (width * height / 40).max(4);
     for layer in [&[5u32, 9][..], &[5], &[15]] {
@@ -477,20 +488,58 @@ fn weighted_instance(width: u32, height: u32, k: usize) -> anyhow::Result<plan::
             *cost += value - 1;
         }
     }
-    let mut cells: Vec<u32> = (0..n as u32).collect();
-    // A Fisher–Yates shuffle: the first k cells are the starts, the next k the goals.
+    let costs = costs.into_iter().map(Some).collect();
+    random_fleet(width, height, costs, k, &mut rng)
+}
+
+/// The shipped sample `ifc_samples/open_site.ifc` through the site layer with the built-in
+/// rules: 20 × 13 cells of 10 m, its fences, buildings and crane zones blocked or weighted as
+/// `sitefleet import` makes them, and `k` agents as [`random_fleet`] places them.
+fn site_instance(k: usize) -> Result<plan::Instance, Failure> {
+    let path = pipeline::sample_path(SITE_SAMPLE).map_err(crate::cli::run::failure)?;
+    let grid = pipeline::import(&path, &Rules::builtin(), None)
+        .map_err(crate::cli::run::failure)?
+        .grid;
+    let costs = grid.step_costs(grid.cost_scale);
+    let mut rng = Lcg(k as u64);
+    random_fleet(grid.width as u32, grid.height as u32, costs, k, &mut rng)
+        .with_context(|| format!("cannot place {k} agents on {}", path.display()))
+        .map_err(Failure::bad_input)
+}
+
+/// `k` agents on the free cells of a `width` × `height` grid of `costs`, from `rng`: the starts
+/// are the first `k` cells of a shuffle of the free cells, the goals the next `k`, wrapping
+/// round to the start cells where there are fewer than `2k` (so no agent's goal is its own
+/// start); priorities 1–3.
+fn random_fleet(
+    width: u32,
+    height: u32,
+    costs: Vec<Option<u32>>,
+    k: usize,
+    rng: &mut Lcg,
+) -> anyhow::Result<plan::Instance> {
+    let mut cells: Vec<u32> = (0..costs.len() as u32)
+        .filter(|&i| costs[i as usize].is_some())
+        .collect();
+    let n = cells.len();
+    anyhow::ensure!(
+        k < n,
+        "{k} agents need more than {k} free cells; the {width} x {height} grid has {n}"
+    );
+    // A Fisher–Yates shuffle.
     for i in (1..n).rev() {
         cells.swap(i, rng.below(i as u32 + 1) as usize);
     }
     let cell = |i: u32| plan::Cell::new(i % width, i / width);
     let agents = (0..k)
         .map(|i| {
-            let mut agent = plan::Agent::new(format!("m{i}"), cell(cells[i]), cell(cells[k + i]));
+            let (start, goal) = (cells[i], cells[(k + i) % n]);
+            let mut agent = plan::Agent::new(format!("m{i}"), cell(start), cell(goal));
             agent.priority = 1 + rng.below(3);
             agent
         })
         .collect();
-    let grid = plan::Grid::new(width, height, costs.into_iter().map(Some).collect())?;
+    let grid = plan::Grid::new(width, height, costs)?;
     Ok(plan::Instance::new(grid, agents)?)
 }
 
@@ -517,6 +566,33 @@ mod tests {
         assert_eq!(costs.len(), 260, "the grid is open");
         assert!(costs.iter().all(|&c| (1..=27).contains(&c)));
         assert!(costs.contains(&1) && costs.iter().any(|&c| c > 5));
-        assert!(weighted_instance(2, 2, 3).is_err());
+        assert!(
+            weighted_instance(2, 2, 4).is_err(),
+            "four agents, four cells"
+        );
+    }
+
+    #[test]
+    fn the_site_grid_comes_from_the_sample_and_takes_more_agents_than_half_its_cells() {
+        let site = site_instance(100).unwrap();
+        let grid = site.grid();
+        assert_eq!((grid.width(), grid.height()), (20, 13));
+        let free = (0..13)
+            .flat_map(|y| (0..20).map(move |x| plan::Cell::new(x, y)))
+            .filter(|&c| grid.id(c).is_some_and(|id| grid.cost(id).is_some()))
+            .count();
+        assert!(free > 100 && free < 200, "{free} free cells");
+        for agent in site.agents() {
+            assert_ne!(agent.start, agent.goal, "{}", agent.name);
+        }
+        let again = site_instance(100).unwrap();
+        let trips = |i: &plan::Instance| -> Vec<_> {
+            i.agents()
+                .iter()
+                .map(|a| (a.start, a.goal, a.priority))
+                .collect()
+        };
+        assert_eq!(trips(&site), trips(&again), "same seed, same fleet");
+        assert!(site_instance(free).is_err());
     }
 }
