@@ -5,8 +5,9 @@
 //! child with [`crate::plan::low_level`]. Each improvement has a switch in [`Options`]:
 //! conflict prioritisation by cardinality (`mdd.rs`), bypass (in [`Cbs::expand`]), the CG and WDG
 //! heuristics (`weights.rs` weighs the conflicts, `heuristic.rs` covers them; the WDG's edge
-//! weights by 2-agent sub-searches of this same search, plus a weight of 1 for pairs whose MDDs admit no conflict-free pair of paths; triples
-//! and the conflict graph's small components by sub-searches too), conflict gains (the conflict
+//! weights by 2-agent sub-searches of this same search, plus a weight of 1 for pairs whose
+//! MDDs admit no conflict-free pair of paths; triples and the conflict graph's small
+//! components by sub-searches too), conflict gains (the conflict
 //! whose last split raised both children's `f` split first, in [`Cbs::choose`]), target
 //! reasoning (`conflict.rs`), rectangle, corridor and dependency splits (`symmetry.rs`), the
 //! incumbent (an upper bound from outside, see
