@@ -16,7 +16,7 @@ use anyhow::Context;
 use crate::cli::Failure;
 use crate::pipeline;
 use crate::plan::{self, HighLevelHeuristic, Options, PlanError, movingai};
-use crate::site::Rules;
+use crate::site::{Rules, SiteGrid};
 
 /// Arguments of `sitefleet bench mapf`.
 #[derive(Debug, clap::Args)]
@@ -192,8 +192,9 @@ pub fn run(args: &MapfArgs) -> Result<(), Failure> {
         }
         let name = format!("site-{SITE_SAMPLE}");
         if wanted(&name) {
+            let site = site_grid()?;
             for &k in &ks {
-                let instance = site_instance(k)?;
+                let instance = site_instance(&site, k)?;
                 bench_one(&name, "seed-1", k, &instance, &options()?, &mut tally)?;
             }
         }
@@ -494,16 +495,20 @@ fn weighted_instance(width: u32, height: u32, k: usize) -> anyhow::Result<plan::
 
 /// The shipped sample `ifc_samples/open_site.ifc` through the site layer with the built-in
 /// rules: 20 × 13 cells of 10 m, its fences, buildings and crane zones blocked or weighted as
-/// `sitefleet import` makes them, and `k` agents as [`random_fleet`] places them.
-fn site_instance(k: usize) -> Result<plan::Instance, Failure> {
+/// `sitefleet import` makes them. Read once for all agent counts.
+fn site_grid() -> Result<SiteGrid, Failure> {
     let path = pipeline::sample_path(SITE_SAMPLE).map_err(crate::cli::run::failure)?;
-    let grid = pipeline::import(&path, &Rules::builtin(), None)
-        .map_err(crate::cli::run::failure)?
-        .grid;
+    let imported =
+        pipeline::import(&path, &Rules::builtin(), None).map_err(crate::cli::run::failure)?;
+    Ok(imported.grid)
+}
+
+/// `grid` with `k` agents as [`random_fleet`] places them.
+fn site_instance(grid: &SiteGrid, k: usize) -> Result<plan::Instance, Failure> {
     let costs = grid.step_costs(grid.cost_scale);
     let mut rng = Lcg(k as u64);
     random_fleet(grid.width as u32, grid.height as u32, costs, k, &mut rng)
-        .with_context(|| format!("cannot place {k} agents on {}", path.display()))
+        .with_context(|| format!("cannot place {k} agents on the {SITE_SAMPLE} sample's grid"))
         .map_err(Failure::bad_input)
 }
 
@@ -574,7 +579,10 @@ mod tests {
 
     #[test]
     fn the_site_grid_comes_from_the_sample_and_takes_more_agents_than_half_its_cells() {
-        let site = site_instance(100).unwrap();
+        // The sample ships with the crate and 100 agents fit its 177 free cells: an `unwrap`
+        // that fails here is this test failing, as it should.
+        let sample = site_grid().unwrap();
+        let site = site_instance(&sample, 100).unwrap();
         let grid = site.grid();
         assert_eq!((grid.width(), grid.height()), (20, 13));
         let free = (0..13)
@@ -585,7 +593,7 @@ mod tests {
         for agent in site.agents() {
             assert_ne!(agent.start, agent.goal, "{}", agent.name);
         }
-        let again = site_instance(100).unwrap();
+        let again = site_instance(&sample, 100).unwrap();
         let trips = |i: &plan::Instance| -> Vec<_> {
             i.agents()
                 .iter()
@@ -593,6 +601,6 @@ mod tests {
                 .collect()
         };
         assert_eq!(trips(&site), trips(&again), "same seed, same fleet");
-        assert!(site_instance(free).is_err());
+        assert!(site_instance(&sample, free).is_err());
     }
 }

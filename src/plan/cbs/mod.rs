@@ -1416,6 +1416,8 @@ mod tests {
         let options = Options::default();
         let search = || Cbs::new(&instance, &options, vec![0, 1, 2, 3], vec![Vec::new(); 4]);
         let mut whole = search();
+        // The room has a plan, and one within the optimum's cap: an `unwrap` that fails here is
+        // this test failing, as it should.
         let optimum: u64 = whole.run().unwrap().paths.iter().map(|p| p.cost).sum();
         let (lowest, _) = root_bound(&instance, HighLevelHeuristic::Zero);
         assert!(
