@@ -585,12 +585,18 @@ proptest! {
     })]
 
     // The joint search off, so that CBS with triples runs to the end (a merged group of four
-    // would go to the joint search after 64 CT nodes).
+    // would go to the joint search after 64 CT nodes), and independence detection off: after
+    // it, a fleet this small is searched as its groups are, pairs only.
     #[test]
     fn four_agents_are_optimal_with_triples(
         case in case_of(3..=4, 2..=3, 4..=4).prop_map(with_open_ends)
     ) {
-        check(&case, &cbs_defaults(), 1.0, Budget::MayHalt)?;
+        let options = Options {
+            independence: false,
+            heuristic: HighLevelHeuristic::WdgTriples,
+            ..cbs_defaults()
+        };
+        check(&case, &options, 1.0, Budget::MayHalt)?;
     }
 
     // Without independence detection the search over all four agents weighs the conflict

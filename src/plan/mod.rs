@@ -391,8 +391,20 @@ fn by_groups(
         max_expansions: cbs::independence::nodes_left(options, &stats),
         ..options.halt
     };
+    // A fleet no larger than a group is searched as a group would be, pairs only. Seven agents
+    // at a door of room-64-64-8 (random-2's agents 3, 15, 19, 22, 26, 36 and 44), which the
+    // groups of the whole scenario solve in 29 s, were still open after 60 s alone: the fleet's
+    // search spent 59 s of it weighing triples and components of up to six of the seven.
+    let heuristic = if instance.n_agents() <= cbs::independence::LARGEST_GROUP {
+        options.heuristic.for_groups()
+    } else {
+        options.heuristic
+    };
     Ok(Groups::Left {
-        options: options.clone().with_halt(halt),
+        options: Options {
+            heuristic,
+            ..options.clone().with_halt(halt)
+        },
         lower_bound,
         stats,
     })

@@ -15,7 +15,8 @@ pub enum HighLevelHeuristic {
     /// WDG that also weighs triples of agents (each agent with two of its neighbours in the
     /// weighted graph) by a 3-agent CBS, and covers pairs and triples together. Optimal mode
     /// with more than three agents, in the search over the whole fleet; otherwise WDG
-    /// (independence detection's group searches weigh pairs only).
+    /// (independence detection's group searches weigh pairs only, and so does the fleet's search
+    /// after them where the fleet is no larger than a group).
     WdgTriples,
     /// WDG with triples that also weighs each small connected component of the conflict graph
     /// (3 to 10 agents, fewer than the search's) by a CBS of its agents alone, and takes the
@@ -29,7 +30,8 @@ impl HighLevelHeuristic {
     /// The heuristic of independence detection's group searches: WDG without triples. On
     /// room-64-64-8 random-1 K=50, which the groups solve, the triples saved 3 % of the CT nodes
     /// and took 2.5 times as long (12.2 s against 4.6 s, side by side). The fleet's search,
-    /// whose bound is what a halted run reports, keeps them.
+    /// whose bound is what a halted run reports, keeps them where the fleet has more agents than
+    /// a group may.
     pub(crate) fn for_groups(self) -> HighLevelHeuristic {
         match self {
             HighLevelHeuristic::WdgTriples | HighLevelHeuristic::WdgComponents => {

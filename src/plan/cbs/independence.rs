@@ -40,8 +40,9 @@ const AVOID_NODE_LIMIT: u64 = 64;
 /// group of 25 agents at 9.9 s, whose search then ran for the other 20 s of the groups' share
 /// without finishing; the fleet's search alone solves that instance in 26 s. Of nine solved
 /// benchmark instances traced, the largest group searched is 21 agents (random-32-32-20
-/// random-1 K=50); with this limit the benchmark solves the same 41 instances.
-const LARGEST_GROUP: usize = 24;
+/// random-1 K=50); with this limit the benchmark solves the same 41 instances. A fleet of at most
+/// this many agents is searched as a group is, pairs only (see `plan::by_groups`).
+pub(crate) const LARGEST_GROUP: usize = 24;
 
 /// What [`solve_by_groups`] found.
 pub(crate) enum Grouped {
@@ -528,6 +529,33 @@ mod tests {
         );
         assert_eq!(plan.stats.largest_group, 4);
         assert_eq!(plan.stats.wdg_triples, 0);
+        assert!(plan.is_optimal);
+        assert_eq!(plan.soc, alone.soc);
+    }
+
+    #[test]
+    fn a_fleet_no_larger_than_a_group_weighs_pairs_only_after_the_groups() {
+        // One room of two_crossings: its merges pass half of the four agents.
+        let rows = ".....\n.....\n.....";
+        let (row, column) = (((0, 1), (4, 1)), ((2, 0), (2, 2)));
+        let instance = instance(rows, &[row, (row.1, row.0), column, (column.1, column.0)]);
+        // Without the joint search, which takes fleets of up to four agents.
+        let options = Options {
+            joint_search: false,
+            ..Options::default()
+        };
+        let whole_fleet = Options {
+            independence: false,
+            ..options.clone()
+        };
+        let alone = plan::solve(&instance, &whole_fleet).unwrap();
+        assert!(
+            alone.stats.wdg_triples > 0,
+            "the fleet's search weighs no triples: the case tests nothing"
+        );
+        let plan = plan::solve(&instance, &options).unwrap();
+        assert!(plan.stats.groups_merged > 0, "the groups never met");
+        assert_eq!(plan.stats.wdg_triples + plan.stats.wdg_components, 0);
         assert!(plan.is_optimal);
         assert_eq!(plan.soc, alone.soc);
     }
