@@ -553,8 +553,20 @@ mod tests {
             alone.stats.wdg_triples > 0,
             "the fleet's search weighs no triples: the case tests nothing"
         );
+        let anytime = RefCell::new(Anytime::new(&instance));
+        let mut stats = Stats::default();
+        let grouped = detect(
+            &instance,
+            &options,
+            &anytime,
+            &mut stats,
+            super::LARGEST_GROUP,
+        );
+        assert!(
+            matches!(grouped, Ok(Grouped::Joined)),
+            "the groups do not hand over: the case tests nothing"
+        );
         let plan = plan::solve(&instance, &options).unwrap();
-        assert!(plan.stats.groups_merged > 0, "the groups never met");
         assert_eq!(plan.stats.wdg_triples + plan.stats.wdg_components, 0);
         assert!(plan.is_optimal);
         assert_eq!(plan.soc, alone.soc);
