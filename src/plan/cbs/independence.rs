@@ -465,10 +465,10 @@ fn halted_with(error: PlanError, others: u64, upper_bound: Option<u64>) -> PlanE
 mod tests {
     use std::cell::RefCell;
 
-    use super::{Grouped, detect};
+    use super::{Grouped, LARGEST_GROUP, detect};
     use crate::plan::instance::fixture::instance;
     use crate::plan::realtime::Anytime;
-    use crate::plan::{self, Instance, Options, Stats};
+    use crate::plan::{self, Instance, Options, PlanError, Stats};
 
     /// Two head-on pairs in rooms joined by a long corridor: each pair must give way inside its
     /// own room, and neither pair comes near the other.
@@ -514,6 +514,16 @@ mod tests {
         instance(rows, &[crossing(0), crossing(14)].concat())
     }
 
+    /// What detection makes of `instance`, with merged groups of at most `largest` agents.
+    fn grouped(
+        instance: &Instance,
+        options: &Options,
+        largest: usize,
+    ) -> Result<Grouped, PlanError> {
+        let anytime = RefCell::new(Anytime::new(instance));
+        detect(instance, options, &anytime, &mut Stats::default(), largest)
+    }
+
     #[test]
     fn merged_groups_weigh_pairs_only() {
         let instance = two_crossings();
@@ -548,22 +558,18 @@ mod tests {
             independence: false,
             ..options.clone()
         };
+        // Four agents in an open room always have a plan: an `unwrap` that fails here is this
+        // test failing, as it should.
         let alone = plan::solve(&instance, &whole_fleet).unwrap();
         assert!(
             alone.stats.wdg_triples > 0,
             "the fleet's search weighs no triples: the case tests nothing"
         );
-        let anytime = RefCell::new(Anytime::new(&instance));
-        let mut stats = Stats::default();
-        let grouped = detect(
-            &instance,
-            &options,
-            &anytime,
-            &mut stats,
-            super::LARGEST_GROUP,
-        );
         assert!(
-            matches!(grouped, Ok(Grouped::Joined)),
+            matches!(
+                grouped(&instance, &options, LARGEST_GROUP),
+                Ok(Grouped::Joined)
+            ),
             "the groups do not hand over: the case tests nothing"
         );
         let plan = plan::solve(&instance, &options).unwrap();
@@ -580,18 +586,14 @@ mod tests {
             joint_search: false,
             ..Options::default()
         };
-        let grouped = |largest| {
-            let anytime = RefCell::new(Anytime::new(&instance));
-            detect(
-                &instance,
-                &options,
-                &anytime,
-                &mut Stats::default(),
-                largest,
-            )
-        };
-        assert!(matches!(grouped(4), Ok(Grouped::Solved(_))));
-        assert!(matches!(grouped(3), Ok(Grouped::Joined)));
+        assert!(matches!(
+            grouped(&instance, &options, 4),
+            Ok(Grouped::Solved(_))
+        ));
+        assert!(matches!(
+            grouped(&instance, &options, 3),
+            Ok(Grouped::Joined)
+        ));
     }
 
     #[test]

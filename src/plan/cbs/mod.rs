@@ -1383,13 +1383,17 @@ mod tests {
         Instance::new(grid, agents).unwrap()
     }
 
+    /// The sum of costs of a search's plan.
+    fn soc(outcome: &Outcome) -> u64 {
+        outcome.paths.iter().map(|p| p.cost).sum()
+    }
+
     #[test]
     fn a_paused_search_goes_on_to_the_plan_it_finds_in_one_run() {
         // Several CT nodes.
         let instance = crossing_room();
         let options = Options::default();
         let all = vec![0, 1, 2, 3];
-        let soc = |o: &Outcome| o.paths.iter().map(|p| p.cost).sum::<u64>();
         let mut whole = Cbs::new(&instance, &options, all.clone(), vec![Vec::new(); 4]);
         let expected = soc(&whole.run().unwrap());
         let mut paused = Cbs::new(&instance, &options, all, vec![Vec::new(); 4]);
@@ -1418,15 +1422,14 @@ mod tests {
         let mut whole = search();
         // The room has a plan, and one within the optimum's cap: an `unwrap` that fails here is
         // this test failing, as it should.
-        let optimum: u64 = whole.run().unwrap().paths.iter().map(|p| p.cost).sum();
+        let optimum = soc(&whole.run().unwrap());
         let (lowest, _) = root_bound(&instance, HighLevelHeuristic::Zero);
         assert!(
             optimum > lowest,
             "the paths do not meet: the case tests nothing"
         );
         let mut at_optimum = search().at_most(optimum);
-        let found = at_optimum.run().unwrap();
-        assert_eq!(found.paths.iter().map(|p| p.cost).sum::<u64>(), optimum);
+        assert_eq!(soc(&at_optimum.run().unwrap()), optimum);
         for cap in lowest..optimum {
             let mut below = search().at_most(cap);
             assert!(
