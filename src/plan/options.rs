@@ -145,6 +145,7 @@ pub struct Options {
     /// The high-level heuristic (optimal mode only; the focal mode orders by conflicts).
     pub heuristic: HighLevelHeuristic,
     /// Split cardinal conflicts first, then semi-cardinal ones, found with MDDs (Boyarski 2015).
+    /// Off, the splits ignore the classes even where the heuristic finds them.
     pub prioritize_conflicts: bool,
     /// Adopt a child's path when it costs no more and has fewer conflicts (Boyarski 2015).
     pub bypass: bool,

@@ -1003,12 +1003,15 @@ impl<'a> Cbs<'a> {
             let g = self.gains.get(&self.key_of(c));
             g.filter(|_| gains).map_or(0, |g| g[0].min(g[1]))
         };
+        // The heuristic classifies the conflicts too; without prioritisation the classes it
+        // found must not order the splits, or `prioritize_conflicts: false` would change nothing.
+        let prioritize = self.options.prioritize_conflicts;
         let best = (0..conflicts.len())
             .min_by_key(|&i| {
                 let c = &conflicts[i];
                 (
                     Reverse(gain(c)),
-                    classes[i],
+                    if prioritize { classes[i] } else { Class::Non },
                     rank(c),
                     c.time(),
                     c.a.min(c.b),
@@ -1388,6 +1391,16 @@ mod tests {
         outcome.paths.iter().map(|p| p.cost).sum()
     }
 
+    /// A search of all of `instance`'s agents holding its root, and nothing expanded yet.
+    fn with_root<'a>(instance: &'a Instance, options: &'a Options) -> Cbs<'a> {
+        let n = instance.n_agents();
+        let mut cbs = Cbs::new(instance, options, (0..n).collect(), vec![Vec::new(); n]);
+        // An `unwrap` that fails here is this test failing.
+        let root = cbs.root().unwrap();
+        cbs.nodes.push(root);
+        cbs
+    }
+
     #[test]
     fn a_paused_search_goes_on_to_the_plan_it_finds_in_one_run() {
         // Several CT nodes.
@@ -1455,13 +1468,7 @@ mod tests {
             conflict_gains: false,
             ..Options::default()
         };
-        let root_of = |options| {
-            let mut cbs = Cbs::new(&instance, options, vec![0, 1, 2, 3], vec![Vec::new(); 4]);
-            let root = cbs.root().unwrap();
-            cbs.nodes.push(root);
-            cbs
-        };
-        let (mut with, mut without) = (root_of(&on), root_of(&off));
+        let (mut with, mut without) = (with_root(&instance, &on), with_root(&instance, &off));
         let conflicts = with.nodes[0].conflicts.clone();
         // Every conflict of one class, so that only the gains can reorder them.
         let classes = vec![Class::Semi; conflicts.len()];
@@ -1478,17 +1485,36 @@ mod tests {
         assert_eq!(without.choose(0, &classes).0, first, "gains off");
     }
 
+    #[test]
+    fn without_prioritisation_the_classes_found_for_the_heuristic_do_not_order_the_splits() {
+        // Several conflicts at the root; the default heuristic classifies them either way.
+        let instance = crossing_room();
+        let on = Options::default();
+        let off = Options {
+            prioritize_conflicts: false,
+            ..Options::default()
+        };
+        assert_ne!(off.heuristic, HighLevelHeuristic::Zero);
+        let (with, without) = (with_root(&instance, &on), with_root(&instance, &off));
+        let conflicts = with.nodes[0].conflicts.clone();
+        let mut classes = vec![Class::Non; conflicts.len()];
+        let (first, _, _) = with.choose(0, &classes);
+        let later = (0..conflicts.len())
+            .find(|&i| i != first)
+            .expect("two conflicts at the root");
+        classes[later] = Class::Cardinal;
+        assert_eq!(with.choose(0, &classes).0, later, "cardinal first");
+        assert_eq!(without.choose(0, &classes).0, first, "prioritisation off");
+    }
+
     /// The root's cost and heuristic with `heuristic`.
     fn root_bound(instance: &Instance, heuristic: HighLevelHeuristic) -> (u64, u64) {
         let options = Options {
             heuristic,
             ..Options::default()
         };
-        let n = instance.n_agents();
-        let mut cbs = Cbs::new(instance, &options, (0..n).collect(), vec![Vec::new(); n]);
-        let root = cbs.root().unwrap();
-        let cost = root.cost;
-        cbs.nodes.push(root);
+        let mut cbs = with_root(instance, &options);
+        let cost = cbs.nodes[0].cost;
         let state = cbs.state(0);
         let classified = cbs.classify(0, &state);
         (cost, cbs.heuristic(0, &state, &classified.classes).unwrap())
